@@ -1,1 +1,11 @@
-//! (under construction)
+//! Small numeric building blocks shared by every stage: linear RGB quantities, orthonormal
+//! frames, the deterministic random streams and the sampling warps (each with its pdf).
+
+mod frame;
+mod rgb;
+pub mod rng;
+pub mod sampling;
+
+pub use frame::Frame;
+pub use rgb::Rgb;
+pub use rng::Rng;

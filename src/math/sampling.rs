@@ -1,0 +1,156 @@
+//! Sampling warps from the unit square, each paired with its density, and low-discrepancy
+//! sequences. Directions are in a local frame whose z axis is the surface normal.
+
+use glam::{Vec2, Vec3};
+use std::f32::consts::{FRAC_1_PI, PI};
+
+/// Concentric (Shirley-Chiu) map of [0,1)² onto the unit disc; uniform in area.
+pub fn concentric_disk(u: Vec2) -> Vec2 {
+    let o = 2.0 * u - Vec2::ONE;
+    if o.x == 0.0 && o.y == 0.0 {
+        return Vec2::ZERO;
+    }
+    let (r, theta) = if o.x.abs() > o.y.abs() {
+        (o.x, (PI / 4.0) * (o.y / o.x))
+    } else {
+        (o.y, PI / 2.0 - (PI / 4.0) * (o.x / o.y))
+    };
+    r * Vec2::new(theta.cos(), theta.sin())
+}
+
+/// Cosine-weighted direction on the hemisphere around +z (Malley's method).
+pub fn cosine_hemisphere(u: Vec2) -> Vec3 {
+    let d = concentric_disk(u);
+    let z = (1.0 - d.length_squared()).max(0.0).sqrt();
+    Vec3::new(d.x, d.y, z)
+}
+
+/// Solid-angle density of [`cosine_hemisphere`]: cos θ / π.
+pub fn cosine_hemisphere_pdf(cos_theta: f32) -> f32 {
+    cos_theta.max(0.0) * FRAC_1_PI
+}
+
+/// Uniform direction on the unit sphere.
+pub fn uniform_sphere(u: Vec2) -> Vec3 {
+    let z = 1.0 - 2.0 * u.x;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = 2.0 * PI * u.y;
+    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+}
+
+/// Solid-angle density of [`uniform_sphere`]: 1 / 4π.
+pub const UNIFORM_SPHERE_PDF: f32 = 1.0 / (4.0 * PI);
+
+/// Uniform direction in the cone of half-angle acos(`cos_max`) around +z.
+pub fn uniform_cone(u: Vec2, cos_max: f32) -> Vec3 {
+    let cos_t = 1.0 - u.x * (1.0 - cos_max);
+    let sin_t = (1.0 - cos_t * cos_t).max(0.0).sqrt();
+    let phi = 2.0 * PI * u.y;
+    Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t)
+}
+
+/// Solid-angle density of [`uniform_cone`]: 1 / (2π(1 − cos_max)).
+pub fn uniform_cone_pdf(cos_max: f32) -> f32 {
+    1.0 / (2.0 * PI * (1.0 - cos_max))
+}
+
+/// Uniform barycentrics (b1, b2) on a triangle (Heitz's low-distortion square-to-triangle map),
+/// so stratified or low-discrepancy inputs stay well spread over the triangle.
+pub fn uniform_triangle(u: Vec2) -> (f32, f32) {
+    let (b0, b1) = if u.x < u.y {
+        let b0 = u.x / 2.0;
+        (b0, u.y - b0)
+    } else {
+        let b1 = u.y / 2.0;
+        (u.x - b1, b1)
+    };
+    // Heitz maps to (b0, b1); kiln's barycentrics are the weights of v1 and v2.
+    (b1, 1.0 - b0 - b1)
+}
+
+/// The `index`-th point of Roberts' R2 sequence, a 2-D low-discrepancy sequence, rotated
+/// toroidally by `shift` (Cranley-Patterson) so that independent streams stay unbiased.
+pub fn r2(index: u32, shift: Vec2) -> Vec2 {
+    const G: f64 = 1.324_717_957_244_746; // plastic number
+    let a1 = 1.0 / G;
+    let a2 = 1.0 / (G * G);
+    let x = (0.5 + a1 * index as f64).fract() as f32;
+    let y = (0.5 + a2 * index as f64).fract() as f32;
+    Vec2::new((x + shift.x).fract(), (y + shift.y).fract())
+}
+
+/// Stratum `index` of an n×n jittered grid over [0,1)², jittered by `jitter` in [0,1)².
+pub fn stratified(index: u32, n: u32, jitter: Vec2) -> Vec2 {
+    let (i, j) = (index % n, (index / n) % n);
+    Vec2::new(
+        ((i as f32 + jitter.x) / n as f32).min(ONE_MINUS_EPSILON),
+        ((j as f32 + jitter.y) / n as f32).min(ONE_MINUS_EPSILON),
+    )
+}
+
+/// The largest f32 below 1, so warps fed a "uniform in [0,1)" never see 1.
+pub const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
+
+/// A discrete distribution over items with non-negative weights, sampled by inverting its CDF.
+#[derive(Clone, Debug)]
+pub struct Distribution1D {
+    /// Cumulative weights normalised to end at 1; `cdf[i]` is the probability of items `< i+1`.
+    cdf: Vec<f32>,
+    /// Sum of the weights before normalising.
+    total: f64,
+}
+
+impl Distribution1D {
+    /// `None` when there are no items or every weight is 0.
+    pub fn new(weights: &[f32]) -> Option<Distribution1D> {
+        let total: f64 = weights.iter().map(|&w| w.max(0.0) as f64).sum();
+        if total <= 0.0 || !total.is_finite() {
+            return None;
+        }
+        let mut running = 0.0f64;
+        let cdf = weights
+            .iter()
+            .map(|&w| {
+                running += w.max(0.0) as f64;
+                (running / total) as f32
+            })
+            .collect();
+        Some(Distribution1D { cdf, total })
+    }
+
+    /// Sum of the weights.
+    pub fn total(&self) -> f64 {
+        self.total
+    }
+
+    pub fn len(&self) -> usize {
+        self.cdf.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.cdf.is_empty()
+    }
+
+    /// Probability of choosing item `i`.
+    pub fn pmf(&self, i: usize) -> f32 {
+        let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
+        self.cdf[i] - lo
+    }
+
+    /// Chooses an item for `u` in [0,1); returns it with `u` remapped to [0,1) within the item,
+    /// so the same number can be reused for a further choice.
+    pub fn sample(&self, u: f32) -> (usize, f32) {
+        let i = self
+            .cdf
+            .partition_point(|&c| c <= u)
+            .min(self.cdf.len() - 1);
+        let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
+        let p = self.cdf[i] - lo;
+        let remapped = if p > 0.0 {
+            ((u - lo) / p).clamp(0.0, ONE_MINUS_EPSILON)
+        } else {
+            0.0
+        };
+        (i, remapped)
+    }
+}

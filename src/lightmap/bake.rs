@@ -1,0 +1,310 @@
+//! Filling the atlas: every covered texel's irradiance from an [`IrradianceEstimator`].
+//!
+//! The estimator (photon maps or radiosity, wired in `pipeline`) answers three questions at a
+//! texel sample: the direct irradiance (shadow rays), a *sharp* indirect part evaluated at
+//! every texel (caustics), and a *smooth* indirect part (final gathering) that is expensive and
+//! varies slowly, so it is computed at a sparse set of texels and interpolated — an irradiance
+//! cache in texel space (Ward et al. 1988, with Tabellion and Lamorlette's weights):
+//!
+//! 1. seed records on a grid of every `cache_spacing`-th texel;
+//! 2. every texel that no seed covers validly gets a record of its own, so records
+//!    concentrate where the indirect light changes fast — near contacts and corners, where the
+//!    gather rays' harmonic mean distance is short;
+//! 3. every texel interpolates the valid records around it (weight 1 − ε/a with Ward's error
+//!    ε = |p − pᵢ|/Rᵢ + √(1 − n·nᵢ)), which also averages away much of the gather noise.
+//!
+//! Each texel and each record draws from its own random stream, and record placement depends
+//! only on the seed grid, so the bake is bit-identical whatever the thread count.
+
+use super::texels::{TexelLayout, TexelSample};
+use crate::math::rng::{Domain, Rng};
+use crate::math::Rgb;
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// A smooth indirect estimate and where it may be reused.
+#[derive(Clone, Copy, Debug)]
+pub struct SmoothIndirect {
+    /// Irradiance in W/m².
+    pub irradiance: Rgb,
+    /// Harmonic mean distance in metres to the surfaces the estimate saw: the estimate may be
+    /// interpolated over about this distance (infinite when unknown).
+    pub validity: f32,
+}
+
+/// What fills a light map. Every method returns irradiance in W/m² at the sample's front
+/// face; `rng` is the sample's own stream.
+pub trait IrradianceEstimator: Sync {
+    /// Light arriving straight from the light sources.
+    fn direct(&self, sample: &TexelSample, rng: &mut Rng) -> Rgb;
+    /// Indirect light that varies sharply and is evaluated at every texel (caustics).
+    fn sharp_indirect(&self, sample: &TexelSample, rng: &mut Rng) -> Rgb;
+    /// Indirect light that varies smoothly (diffuse interreflection).
+    fn smooth_indirect(&self, sample: &TexelSample, rng: &mut Rng) -> SmoothIndirect;
+    /// True when [`Self::smooth_indirect`] is expensive (final gathering): it is then computed
+    /// through the irradiance cache instead of at every sample.
+    fn cache_smooth(&self) -> bool;
+}
+
+/// How the atlas is filled.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct BakeSettings {
+    pub seed: u64,
+    /// Texels between irradiance-cache seed records (1 = a record at every texel).
+    pub cache_spacing: u32,
+    /// Ward's accuracy a: a record is used where its error ε < a (smaller = more records).
+    pub cache_accuracy: f32,
+}
+
+impl Default for BakeSettings {
+    fn default() -> Self {
+        BakeSettings {
+            seed: 1,
+            cache_spacing: 4,
+            cache_accuracy: 0.5,
+        }
+    }
+}
+
+/// Irradiance per texel of a light-map atlas, split into direct and indirect light.
+#[derive(Clone, Debug)]
+pub struct Lightmap {
+    pub width: u32,
+    pub height: u32,
+    pub pages: u32,
+    /// Irradiance in W/m² arriving straight from the lights, per texel (page-major,
+    /// row-major from the top).
+    pub direct: Vec<Rgb>,
+    /// Irradiance in W/m² after one or more bounces (caustics included), per texel.
+    pub indirect: Vec<Rgb>,
+    /// Texels that lie on geometry.
+    pub covered: Vec<bool>,
+}
+
+/// Which light a light-map image holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Component {
+    Direct,
+    Indirect,
+    Total,
+}
+
+impl Component {
+    pub const ALL: [Component; 3] = [Component::Direct, Component::Indirect, Component::Total];
+
+    /// File stem used for this component ("direct", "indirect", "total").
+    pub fn name(self) -> &'static str {
+        match self {
+            Component::Direct => "direct",
+            Component::Indirect => "indirect",
+            Component::Total => "total",
+        }
+    }
+}
+
+impl Lightmap {
+    pub fn texel(&self, i: usize, c: Component) -> Rgb {
+        match c {
+            Component::Direct => self.direct[i],
+            Component::Indirect => self.indirect[i],
+            Component::Total => self.direct[i] + self.indirect[i],
+        }
+    }
+
+    /// One component as RGBA pixels (alpha 1 where covered, 0 elsewhere), dilated into the
+    /// padding by `dilate_passes` so bilinear filtering never reads empty texels.
+    pub fn rgba(&self, c: Component, dilate_passes: u32) -> Vec<[f32; 4]> {
+        let mut px: Vec<[f32; 4]> = (0..self.covered.len())
+            .map(|i| {
+                let v = self.texel(i, c);
+                [v.r, v.g, v.b, if self.covered[i] { 1.0 } else { 0.0 }]
+            })
+            .collect();
+        super::dilate(self.width, self.height, &mut px, dilate_passes);
+        px
+    }
+}
+
+/// Counts from one bake, for the report.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct BakeStats {
+    pub covered_texels: usize,
+    pub samples: usize,
+    /// Irradiance-cache records computed (seeds + refinements); 0 when not cached.
+    pub cache_records: usize,
+}
+
+/// One irradiance-cache record.
+#[derive(Clone, Copy, Debug)]
+struct Record {
+    p: Vec3,
+    n: Vec3,
+    e: Rgb,
+    /// Validity radius in metres (the clamped harmonic mean distance).
+    r: f32,
+}
+
+/// Fills every covered texel of `layout` from `estimator`. `progress` is called with the
+/// number of texels finished since the last call (each covered texel once).
+pub fn bake(
+    layout: &TexelLayout,
+    estimator: &dyn IrradianceEstimator,
+    settings: &BakeSettings,
+    progress: &(dyn Fn(u64) + Sync),
+) -> (Lightmap, BakeStats) {
+    let n = layout.texel_count();
+    let covered: Vec<bool> = (0..n).map(|i| layout.is_covered(i)).collect();
+    let stream = |texel: usize, k: u64| {
+        Rng::new(settings.seed, Domain::Texel, (texel as u64) << 8 | k)
+    };
+
+    let cached = estimator.cache_smooth();
+    // Direct and sharp indirect light at every sample, and the smooth part where it is cheap.
+    let per_texel: Vec<[Rgb; 3]> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let mut sum = [Rgb::BLACK; 3];
+            for (k, s) in layout.texel_samples(i).iter().enumerate() {
+                let mut rng = stream(i, k as u64);
+                sum[0] += estimator.direct(s, &mut rng) * s.weight;
+                sum[1] += estimator.sharp_indirect(s, &mut rng) * s.weight;
+                if !cached {
+                    sum[2] += estimator.smooth_indirect(s, &mut rng).irradiance * s.weight;
+                }
+            }
+            if covered[i] && !cached {
+                progress(1);
+            }
+            sum
+        })
+        .collect();
+    let (smooth, cache_records) = if cached {
+        irradiance_cache(layout, estimator, settings, &covered, progress)
+    } else {
+        (per_texel.iter().map(|t| t[2]).collect(), 0)
+    };
+
+    let lightmap = Lightmap {
+        width: layout.width,
+        height: layout.height,
+        pages: layout.pages,
+        direct: per_texel.iter().map(|t| t[0]).collect(),
+        indirect: per_texel
+            .iter()
+            .zip(&smooth)
+            .map(|(t, s)| t[1] + *s)
+            .collect(),
+        covered,
+    };
+    let stats = BakeStats {
+        covered_texels: lightmap.covered.iter().filter(|&&c| c).count(),
+        samples: layout.samples.len(),
+        cache_records,
+    };
+    (lightmap, stats)
+}
+
+/// The sample standing for a texel in the cache: its heaviest.
+fn representative(samples: &[TexelSample]) -> &TexelSample {
+    samples
+        .iter()
+        .max_by(|a, b| a.weight.total_cmp(&b.weight))
+        .expect("covered texel has samples")
+}
+
+/// Smooth indirect irradiance at every texel through the texel-space irradiance cache;
+/// returns it with the number of records computed.
+fn irradiance_cache(
+    layout: &TexelLayout,
+    estimator: &dyn IrradianceEstimator,
+    settings: &BakeSettings,
+    covered: &[bool],
+    progress: &(dyn Fn(u64) + Sync),
+) -> (Vec<Rgb>, usize) {
+    let (w, h) = (layout.width as usize, layout.height as usize);
+    let s = settings.cache_spacing.max(1) as usize;
+    let a = settings.cache_accuracy;
+    let record_at = |i: usize| -> Record {
+        let sample = representative(layout.texel_samples(i));
+        let mut rng = Rng::new(settings.seed, Domain::Texel, (i as u64) << 8 | 0xff);
+        let est = estimator.smooth_indirect(sample, &mut rng);
+        // Clamp the validity radius: never below the record spacing's footprint (records at
+        // every texel would be no cache), never above the seed grid's reach.
+        let foot = layout.footprints[i].max(1e-6);
+        let r = est.validity.clamp(1.5 * foot, 4.0 * s as f32 * foot / a);
+        Record {
+            p: sample.position,
+            n: sample.normal,
+            e: est.irradiance,
+            r,
+        }
+    };
+    let error = |rec: &Record, p: Vec3, n: Vec3| -> f32 {
+        (p - rec.p).length() / rec.r + (1.0 - n.dot(rec.n)).max(0.0).sqrt()
+    };
+    // The records around texel i within the seed window, with their interpolation weights.
+    let neighbours = |records: &[Option<Record>], i: usize, f: &mut dyn FnMut(&Record, f32)| {
+        let sample = representative(layout.texel_samples(i));
+        let page = i / (w * h);
+        let (x, y) = (i % w, (i / w) % h);
+        for yy in y.saturating_sub(s)..(y + s + 1).min(h) {
+            for xx in x.saturating_sub(s)..(x + s + 1).min(w) {
+                if let Some(rec) = &records[(page * h + yy) * w + xx] {
+                    let eps = error(rec, sample.position, sample.normal);
+                    if eps < a {
+                        f(rec, 1.0 - eps / a);
+                    }
+                }
+            }
+        }
+    };
+
+    // 1. Seeds on the grid.
+    let n = covered.len();
+    let mut records: Vec<Option<Record>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let (x, y) = (i % w, (i / w) % h);
+            (covered[i] && x % s == 0 && y % s == 0).then(|| record_at(i))
+        })
+        .collect();
+    // 2. Texels no seed covers get their own record.
+    let refine: Vec<Option<Record>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            if !covered[i] || records[i].is_some() {
+                return None;
+            }
+            let mut valid = false;
+            neighbours(&records, i, &mut |_, _| valid = true);
+            (!valid).then(|| record_at(i))
+        })
+        .collect();
+    for (r, extra) in records.iter_mut().zip(refine) {
+        if extra.is_some() {
+            *r = extra;
+        }
+    }
+    let count = records.iter().filter(|r| r.is_some()).count();
+    // 3. Interpolation.
+    let smooth = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            if !covered[i] {
+                return Rgb::BLACK;
+            }
+            progress(1);
+            let (mut sum, mut wsum) = (Rgb::BLACK, 0.0f32);
+            neighbours(&records, i, &mut |rec, wgt| {
+                sum += rec.e * wgt;
+                wsum += wgt;
+            });
+            if wsum > 0.0 {
+                sum / wsum
+            } else {
+                records[i].map_or(Rgb::BLACK, |r| r.e)
+            }
+        })
+        .collect();
+    (smooth, count)
+}

@@ -50,6 +50,19 @@ pub fn load(path: &Path) -> Result<Scene> {
     let gltf = gltf::Gltf::from_slice(&bytes)
         .map_err(|e| bad(format!("invalid glTF: {}", describe(&e))))?;
     let base = path.parent();
+    for buffer in gltf.document.buffers() {
+        if let gltf::buffer::Source::Uri(uri) = buffer.source() {
+            let local = !uri.starts_with("data:") && !uri.contains("://");
+            let file = base.unwrap_or(Path::new(".")).join(uri);
+            if local && !file.exists() {
+                return Err(bad(format!(
+                    "buffer {} refers to {}, which does not exist",
+                    buffer.index(),
+                    file.display()
+                )));
+            }
+        }
+    }
     let buffers = gltf::import_buffers(&gltf.document, base, gltf.blob.clone())
         .map_err(|e| bad(format!("cannot load buffers: {}", describe(&e))))?;
     let images = gltf::import_images(&gltf.document, base, &buffers)

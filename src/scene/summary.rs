@@ -131,11 +131,11 @@ impl fmt::Display for SceneSummary {
             "materials  {}: {} diffuse, {} mirror, {} glass, {} mixed; {} emissive, {} cut-out; {} textures",
             self.materials, k.diffuse, k.mirror, k.glass, k.mixed, k.emissive, k.cutout, self.textures
         )?;
-        writeln!(
-            f,
-            "lights     {}",
-            if self.lights.is_empty() { "none" } else { "" }
-        )?;
+        if self.lights.is_empty() {
+            writeln!(f, "lights     none")?;
+        } else {
+            writeln!(f, "lights")?;
+        }
         for l in &self.lights {
             if l.kind == "area" {
                 writeln!(

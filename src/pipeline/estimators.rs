@@ -1,0 +1,122 @@
+//! The irradiance estimators that fill light maps, one per method. They live here, where the
+//! stages are wired, so that `lightmap` does not know whether photons or radiosity fill it.
+
+use crate::geometry::SurfacePosition;
+use crate::lightmap::bake::{IrradianceEstimator, SmoothIndirect};
+use crate::lightmap::TexelSample;
+use crate::math::{Rgb, Rng};
+use crate::photon::{PhotonMaps, PhotonPaths};
+use crate::radiosity::RadiositySolution;
+use crate::scene::Scene;
+use glam::Vec3;
+
+/// A texel sample as a ray origin: its position with a conservative floating-point error
+/// bound (the sample was interpolated from its triangle's corners, or moved off nearby
+/// geometry, so the bound is relative to the position's magnitude).
+pub fn sample_position(s: &TexelSample) -> SurfacePosition {
+    SurfacePosition {
+        p: s.position,
+        error: Vec3::splat(s.position.abs().max_element() * 32.0 * f32::EPSILON),
+    }
+}
+
+/// How the photon method estimates the indirect light at a texel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PhotonIndirect {
+    /// Final gathering over the global map, through the irradiance cache.
+    Gather,
+    /// The global map's density estimate at the texel itself (fast preview).
+    Photons,
+}
+
+/// Photon mapping: direct light by shadow rays, caustics from the caustic map, the rest by
+/// final gathering (or the raw density estimate for previews).
+pub struct PhotonEstimator<'a> {
+    pub scene: &'a Scene,
+    pub maps: &'a PhotonMaps,
+    /// Shadow-ray samples over the area lights per texel sample.
+    pub area_samples: u32,
+    /// Final-gather rays per irradiance-cache record.
+    pub gather_rays: u32,
+    pub indirect: PhotonIndirect,
+}
+
+impl IrradianceEstimator for PhotonEstimator<'_> {
+    fn direct(&self, s: &TexelSample, rng: &mut Rng) -> Rgb {
+        self.scene.direct_irradiance(
+            &sample_position(s),
+            s.geometric_normal,
+            s.normal,
+            self.area_samples,
+            rng,
+        )
+    }
+
+    fn sharp_indirect(&self, s: &TexelSample, _rng: &mut Rng) -> Rgb {
+        match self.indirect {
+            PhotonIndirect::Gather if !self.maps.caustic.is_empty() => {
+                self.maps.caustic_irradiance(s.position, s.geometric_normal)
+            }
+            _ => Rgb::BLACK,
+        }
+    }
+
+    fn smooth_indirect(&self, s: &TexelSample, rng: &mut Rng) -> SmoothIndirect {
+        match self.indirect {
+            PhotonIndirect::Gather => {
+                let g = self.maps.gather_indirect(
+                    self.scene,
+                    &sample_position(s),
+                    s.geometric_normal,
+                    s.normal,
+                    self.gather_rays,
+                    rng,
+                );
+                SmoothIndirect {
+                    irradiance: g.irradiance,
+                    validity: g.harmonic_mean_distance,
+                }
+            }
+            PhotonIndirect::Photons => SmoothIndirect {
+                irradiance: self.maps.global.irradiance(
+                    s.position,
+                    s.geometric_normal,
+                    PhotonPaths::DiffuseIndirect,
+                    &self.maps.global_estimate,
+                ) + self.maps.caustic_irradiance(s.position, s.geometric_normal),
+                validity: f32::INFINITY,
+            },
+        }
+    }
+
+    fn cache_smooth(&self) -> bool {
+        self.indirect == PhotonIndirect::Gather
+    }
+}
+
+/// Radiosity: the solution interpolated at each texel sample.
+pub struct RadiosityEstimator<'a> {
+    pub solution: &'a RadiositySolution,
+}
+
+impl IrradianceEstimator for RadiosityEstimator<'_> {
+    fn direct(&self, s: &TexelSample, _rng: &mut Rng) -> Rgb {
+        self.solution.irradiance_at_point(s.triangle, s.position).0
+    }
+
+    fn sharp_indirect(&self, _s: &TexelSample, _rng: &mut Rng) -> Rgb {
+        Rgb::BLACK
+    }
+
+    fn smooth_indirect(&self, s: &TexelSample, _rng: &mut Rng) -> SmoothIndirect {
+        SmoothIndirect {
+            irradiance: self.solution.irradiance_at_point(s.triangle, s.position).1,
+            validity: f32::INFINITY,
+        }
+    }
+
+    fn cache_smooth(&self) -> bool {
+        false
+    }
+}

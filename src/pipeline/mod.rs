@@ -1,0 +1,322 @@
+//! The one place the stages are wired together: `kiln bake` runs
+//! load → atlas → texels → photons and/or radiosity → light maps → output, each stage with a
+//! progress bar, its time and peak memory in the report.
+
+mod estimators;
+mod progress;
+mod unwrap;
+
+pub use estimators::{sample_position, PhotonEstimator, PhotonIndirect, RadiosityEstimator};
+pub use progress::{peak_memory_mib, Progress, Stage, StageTiming};
+pub use unwrap::{unwrap, SceneAtlas};
+
+use crate::error::{Error, Result};
+use crate::lightmap::bake::{bake, BakeSettings, BakeStats, Component, Lightmap};
+use crate::lightmap::{AtlasSettings, DEFAULT_TEXELS_PER_UNIT};
+use crate::output::{self, OutputDir, RgbaImage};
+use crate::photon::{trace_photons, PhotonSettings};
+use crate::scene::Scene;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+
+/// Which global-illumination method fills the light maps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    Photon,
+    Radiosity,
+    Both,
+}
+
+/// Preset effort levels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Quality {
+    Preview,
+    Default,
+    Production,
+}
+
+/// The numbers a quality preset stands for.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct QualitySettings {
+    pub photons: u64,
+    /// Final-gather rays per irradiance-cache record.
+    pub gather_rays: u32,
+    /// Area-light shadow samples per texel sample.
+    pub area_samples: u32,
+    /// Sample points per partly covered texel.
+    pub samples_per_texel: u32,
+    /// Texels between irradiance-cache seeds.
+    pub cache_spacing: u32,
+}
+
+impl Quality {
+    pub fn settings(self) -> QualitySettings {
+        match self {
+            Quality::Preview => QualitySettings {
+                photons: 200_000,
+                gather_rays: 64,
+                area_samples: 4,
+                samples_per_texel: 2,
+                cache_spacing: 4,
+            },
+            Quality::Default => QualitySettings {
+                photons: 500_000,
+                gather_rays: 256,
+                area_samples: 16,
+                samples_per_texel: 4,
+                cache_spacing: 4,
+            },
+            Quality::Production => QualitySettings {
+                photons: 2_000_000,
+                gather_rays: 1024,
+                area_samples: 64,
+                samples_per_texel: 8,
+                cache_spacing: 2,
+            },
+        }
+    }
+}
+
+/// Everything `kiln bake` is asked to do.
+#[derive(Clone, Debug)]
+pub struct BakeOptions {
+    pub scene: PathBuf,
+    /// Output folder; `baked/<scene name>/` when `None`.
+    pub out: Option<PathBuf>,
+    pub method: Method,
+    pub quality: Quality,
+    /// Overrides the preset's photon count.
+    pub photons: Option<u64>,
+    pub texels_per_unit: f32,
+    pub max_atlas: u32,
+    pub seed: u64,
+    pub indirect: PhotonIndirect,
+}
+
+impl BakeOptions {
+    /// The defaults for baking `scene`.
+    pub fn new(scene: PathBuf) -> BakeOptions {
+        BakeOptions {
+            scene,
+            out: None,
+            method: Method::Photon,
+            quality: Quality::Default,
+            photons: None,
+            texels_per_unit: DEFAULT_TEXELS_PER_UNIT,
+            max_atlas: 4096,
+            seed: 1,
+            indirect: PhotonIndirect::Gather,
+        }
+    }
+}
+
+/// The output folder for `scene` when none is given: `baked/<file stem>/`.
+pub fn default_out_dir(scene: &Path) -> PathBuf {
+    let stem = scene
+        .file_stem()
+        .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned());
+    Path::new("baked").join(stem)
+}
+
+/// What a finished bake produced.
+pub struct Baked {
+    pub out: PathBuf,
+    pub report: serde_json::Value,
+}
+
+/// Runs `kiln bake`.
+pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
+    let q = opts.quality.settings();
+    let out = opts.out.clone().unwrap_or_else(|| default_out_dir(&opts.scene));
+
+    let stage = progress.stage("load", 0);
+    let scene = crate::scene::load(&opts.scene)?;
+    progress.finish(stage);
+    for w in &scene.warnings {
+        progress.note(&format!("warning: {}: {w}", opts.scene.display()));
+    }
+    if scene.lights.is_empty() {
+        return Err(Error::input(
+            &opts.scene,
+            "the scene has no light (no punctual light, no emissive material): nothing to bake",
+        ));
+    }
+    let dir = OutputDir::create(&out).map_err(|e| Error::output(&out, e))?;
+
+    let stage = progress.stage("atlas", 0);
+    let atlas_settings = AtlasSettings {
+        texels_per_unit: opts.texels_per_unit,
+        max_size: opts.max_atlas,
+        ..AtlasSettings::default()
+    };
+    let scene_atlas = unwrap(&scene, &atlas_settings)?;
+    progress.finish(stage);
+    let stage = progress.stage("texels", 0);
+    let layout = scene_atlas.texels(&scene, q.samples_per_texel);
+    progress.finish(stage);
+    let covered = layout.covered_count() as u64;
+    let bake_settings = BakeSettings {
+        seed: opts.seed,
+        cache_spacing: q.cache_spacing,
+        ..BakeSettings::default()
+    };
+
+    let mut report = json!({
+        "scene": scene.name,
+        "source": opts.scene,
+        "seed": opts.seed,
+        "method": opts.method,
+        "quality": opts.quality,
+        "settings": q,
+        "atlas": {
+            "width": scene_atlas.atlas.width,
+            "height": scene_atlas.atlas.height,
+            "pages": scene_atlas.atlas.pages,
+            "texels_per_unit": opts.texels_per_unit,
+            "covered_texels": covered,
+            "coverage": covered as f64 / layout.texel_count().max(1) as f64,
+            "samples": layout.samples.len(),
+        },
+        "triangles": scene.triangles.len(),
+        "warnings": scene.warnings,
+    });
+    let mut maps_written: Vec<(&str, Lightmap)> = Vec::new();
+
+    if matches!(opts.method, Method::Photon | Method::Both) {
+        let photons = opts.photons.unwrap_or(q.photons);
+        let stage = progress.stage("photons", photons);
+        let counter = stage.counter();
+        let mut maps = trace_photons(
+            &scene,
+            &PhotonSettings {
+                photons,
+                seed: opts.seed,
+                ..PhotonSettings::default()
+            },
+            &counter,
+        );
+        drop(counter);
+        progress.finish(stage);
+        if opts.indirect == PhotonIndirect::Gather {
+            let stage = progress.stage("irradiance", 0);
+            maps.precompute_irradiance(4);
+            progress.finish(stage);
+        }
+        let estimator = PhotonEstimator {
+            scene: &scene,
+            maps: &maps,
+            area_samples: q.area_samples,
+            gather_rays: q.gather_rays,
+            indirect: opts.indirect,
+        };
+        let stage = progress.stage("light map", covered);
+        let counter = stage.counter();
+        let (lightmap, stats) = bake(&layout, &estimator, &bake_settings, &counter);
+        drop(counter);
+        progress.finish(stage);
+        report["photon"] = json!({
+            "photons": maps.stats,
+            "energy_imbalance": maps.stats.energy_imbalance(),
+            "photon_bytes": std::mem::size_of::<crate::photon::Photon>(),
+            "global_map_bytes": maps.global.memory_bytes(),
+            "caustic_map_bytes": maps.caustic.memory_bytes(),
+            "bake": stats,
+            "indirect": opts.indirect,
+        });
+        maps_written.push(("photon", lightmap));
+    }
+
+    if matches!(opts.method, Method::Radiosity | Method::Both) {
+        let (lightmap, stats, radiosity_report) =
+            radiosity_lightmap(&scene, &layout, &bake_settings, progress);
+        report["radiosity"] = radiosity_report;
+        report["radiosity"]["bake"] = json!(stats);
+        maps_written.push(("radiosity", lightmap));
+    }
+
+    let stage = progress.stage("output", 0);
+    for (method, lightmap) in &maps_written {
+        write_lightmaps(&dir, method, lightmap, atlas_settings.padding)?;
+    }
+    // The .glb carries the photon map when there is one (the radiosity one otherwise).
+    let (_, glb_map) = &maps_written[0];
+    let total = page_image(glb_map, Component::Total, 0, atlas_settings.padding);
+    let glb_path = dir.join("scene.glb");
+    let glb = output::write_lightmapped_glb(
+        &scene.source,
+        &scene_atlas.lightmapped_primitives(&scene),
+        &total,
+        &glb_path,
+    )
+    .map_err(|e| Error::output(&glb_path, e))?;
+    report["glb"] = json!({ "lightmap_intensity": glb.lightmap_intensity, "bytes": glb.byte_length });
+    progress.finish(stage);
+    report["stages"] = json!(progress.timings);
+    report["seconds"] = json!(progress.timings.iter().map(|t| t.seconds).sum::<f64>());
+    report["peak_memory_mib"] = json!(peak_memory_mib());
+    let report_path = dir.join("report.json");
+    output::write_report(&report_path, &report).map_err(|e| Error::output(&report_path, e))?;
+    let out = dir.commit().map_err(|e| Error::output(&out, e))?;
+    Ok(Baked { out, report })
+}
+
+/// Fills the atlas from a radiosity solution of the scene.
+fn radiosity_lightmap(
+    scene: &Scene,
+    layout: &crate::lightmap::TexelLayout,
+    bake_settings: &BakeSettings,
+    progress: &mut Progress,
+) -> (Lightmap, BakeStats, serde_json::Value) {
+    let settings = crate::radiosity::RadiositySettings {
+        seed: bake_settings.seed,
+        ..crate::radiosity::RadiositySettings::default()
+    };
+    let stage = progress.stage("radiosity", 0);
+    let solution = crate::radiosity::solve(scene, &settings, &|_| {});
+    progress.finish(stage);
+    let stage = progress.stage("rad. map", layout.covered_count() as u64);
+    let counter = stage.counter();
+    let (lightmap, stats) = bake(
+        layout,
+        &RadiosityEstimator { solution: &solution },
+        bake_settings,
+        &counter,
+    );
+    drop(counter);
+    progress.finish(stage);
+    (lightmap, stats, json!(solution.stats))
+}
+
+/// One page of one component as an image.
+pub fn page_image(map: &Lightmap, c: Component, page: u32, padding: u32) -> RgbaImage {
+    let n = (map.width * map.height) as usize;
+    let px = map.rgba(c, padding);
+    RgbaImage {
+        width: map.width,
+        height: map.height,
+        pixels: px[page as usize * n..(page as usize + 1) * n].to_vec(),
+    }
+}
+
+/// `DIR/<method>/{direct,indirect,total}.exr` (with `-<page>` for pages after the first) and
+/// the tone-mapped `total.png` preview.
+fn write_lightmaps(dir: &OutputDir, method: &str, map: &Lightmap, padding: u32) -> Result<()> {
+    let folder = dir.join(method);
+    std::fs::create_dir_all(&folder).map_err(|e| Error::output(&folder, e))?;
+    for page in 0..map.pages {
+        let suffix = if page == 0 { String::new() } else { format!("-{page}") };
+        for c in Component::ALL {
+            let img = page_image(map, c, page, padding);
+            let path = folder.join(format!("{}{suffix}.exr", c.name()));
+            output::write_exr(&path, &img).map_err(|e| Error::output(&path, e))?;
+            if c == Component::Total {
+                let png = folder.join(format!("total{suffix}.png"));
+                output::write_png_preview(&png, &img, output::auto_exposure(&img))
+                    .map_err(|e| Error::output(&png, e))?;
+            }
+        }
+    }
+    Ok(())
+}

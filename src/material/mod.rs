@@ -143,9 +143,18 @@ impl SurfaceMaterial {
 }
 
 impl Material {
-    /// The material at texture coordinate `uv0`.
+    /// The material's factors alone, textures not applied: what it is "in general", for
+    /// classifying it (diffuse, mirror, glass) before any surface point is known.
+    pub fn nominal(&self) -> SurfaceMaterial {
+        self.at(&[], Vec2::ZERO)
+    }
+
+    /// The material at texture coordinate `uv0`; with no `textures` given, the factors alone.
     pub fn at(&self, textures: &[Texture], uv0: Vec2) -> SurfaceMaterial {
-        let tex = |id: Option<TextureId>| id.map(|i| textures[i as usize].sample(uv0));
+        let tex = |id: Option<TextureId>| {
+            id.and_then(|i| textures.get(i as usize))
+                .map(|t| t.sample(uv0))
+        };
         let mut base = self.base_color;
         if let Some(t) = tex(self.base_color_texture) {
             for k in 0..4 {

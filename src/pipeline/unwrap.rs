@@ -9,7 +9,7 @@ use crate::lightmap::{
 };
 use crate::output::LightmappedPrimitive;
 use crate::scene::Scene;
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 
 /// The atlas of a scene and where each of its meshes came from.
 pub struct SceneAtlas {
@@ -28,7 +28,7 @@ fn light_mapped(scene: &Scene) -> Vec<u32> {
             let prim = &scene.primitives[p as usize];
             !prim.indices.is_empty()
                 && scene.materials[prim.material as usize]
-                    .at(&[], Vec2::ZERO)
+                    .nominal()
                     .diffuse_weight()
                     > 0.0
         })

@@ -81,7 +81,7 @@ impl Scene {
             if i as u32 == default_id && !used_default {
                 continue;
             }
-            let w = m.at(&[], glam::Vec2::ZERO).lobe_weights();
+            let w = m.nominal().lobe_weights();
             match w.iter().filter(|&&x| x > 0.0).count() {
                 1 if w[0] > 0.0 => kinds.diffuse += 1,
                 1 if w[1] > 0.0 => kinds.mirror += 1,

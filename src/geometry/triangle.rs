@@ -1,0 +1,227 @@
+//! Triangles: area, normal, sampling, interpolated surface points with error bounds, and the
+//! ray/triangle test shared by the BVH leaves and brute-force checks.
+
+use glam::{Vec2, Vec3};
+
+use super::lanes::{Lane, V3};
+use super::ray::Ray;
+use super::surface::{gamma, SurfacePosition};
+
+/// A triangle in world space (counter-clockwise v0, v1, v2 seen from the front).
+#[derive(Clone, Copy, Debug)]
+pub struct Triangle {
+    pub v0: Vec3,
+    pub v1: Vec3,
+    pub v2: Vec3,
+}
+
+impl Triangle {
+    /// Area in square scene units.
+    pub fn area(&self) -> f32 {
+        0.5 * (self.v1 - self.v0).cross(self.v2 - self.v0).length()
+    }
+
+    /// Unit geometric normal (e1 × e2 normalised); Vec3::ZERO if degenerate.
+    pub fn normal(&self) -> Vec3 {
+        if self.is_degenerate() {
+            return Vec3::ZERO;
+        }
+        (self.v1 - self.v0).cross(self.v2 - self.v0).normalize()
+    }
+
+    /// True if no ray can hit it: a non-finite vertex, or an area lost in rounding (the
+    /// angle between its edges below about 1e-6 radians, so its normal is noise).
+    pub fn is_degenerate(&self) -> bool {
+        !PreparedTriangle::new(self).is_hittable()
+    }
+
+    /// Point at barycentrics (b1, b2) (weights of v1 and v2) and its absolute floating-point
+    /// error bound: pbrt's `gamma(7) * (|b0 v0| + |b1 v1| + |b2 v2|)`, per axis.
+    pub fn surface_point(&self, b1: f32, b2: f32) -> SurfacePosition {
+        let b0 = 1.0 - b1 - b2;
+        let p = b0 * self.v0 + b1 * self.v1 + b2 * self.v2;
+        let abs_sum = (b0 * self.v0).abs() + (b1 * self.v1).abs() + (b2 * self.v2).abs();
+        SurfacePosition {
+            p,
+            error: gamma(7) * abs_sum,
+        }
+    }
+
+    /// Uniform area sample from u in [0,1)^2, returning barycentrics (b1, b2).
+    ///
+    /// The low-distortion square-to-triangle map of Heitz (2019), as in pbrt-v4's
+    /// `SampleUniformTriangle`; its pdf is `1 / area` over the triangle.
+    pub fn sample_uniform(u: Vec2) -> (f32, f32) {
+        let (b0, b1) = if u.x < u.y {
+            let b0 = u.x / 2.0;
+            (b0, u.y - b0)
+        } else {
+            let b1 = u.y / 2.0;
+            (u.x - b1, b1)
+        };
+        (b1, 1.0 - b0 - b1)
+    }
+
+    /// Whether the ray hits this triangle at 0 < t < `t_max`: the distance and the
+    /// barycentrics (b1, b2). Both faces count. Degenerate triangles are never hit.
+    ///
+    /// The same arithmetic, in the same order, as the BVH's four-wide leaf test, so a brute
+    /// force loop over this gives bit-identical distances.
+    pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<TriangleHit> {
+        let pre = PreparedTriangle::new(self);
+        if !pre.is_hittable() {
+            return None;
+        }
+        let q = moller_trumbore(
+            pre.v0,
+            pre.e01,
+            pre.e02,
+            pre.n,
+            V3::from(ray.origin),
+            V3::from(ray.dir),
+        );
+        let accepted = q.abs_den > 0.0
+            && q.u >= -(q.abs_den * EDGE_SLACK)
+            && q.v >= -(q.abs_den * EDGE_SLACK)
+            && q.u + q.v <= q.abs_den + q.abs_den * EDGE_SLACK
+            && q.t_num > 0.0
+            && q.t_num < q.abs_den * t_max;
+        if !accepted {
+            return None;
+        }
+        let t = q.t_num / q.abs_den;
+        (t > 0.0 && t < t_max).then(|| TriangleHit::new(t, q.u, q.v, q.abs_den))
+    }
+}
+
+/// A ray/triangle intersection: distance and barycentrics of v1 and v2.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TriangleHit {
+    /// Distance along the ray (scene units, the ray's direction being unit).
+    pub t: f32,
+    /// Weight of v1, in [0, 1].
+    pub b1: f32,
+    /// Weight of v2, in [0, 1], with b1 + b2 <= 1.
+    pub b2: f32,
+}
+
+impl TriangleHit {
+    /// From the scaled barycentrics of the Möller–Trumbore test, clamped into the triangle
+    /// (the edge slack lets them stray outside by a few ulps).
+    #[inline]
+    pub(crate) fn new(t: f32, u: f32, v: f32, abs_den: f32) -> TriangleHit {
+        let b1 = (u / abs_den).max(0.0);
+        let b2 = (v / abs_den).max(0.0);
+        let sum = b1 + b2;
+        let (b1, b2) = if sum > 1.0 {
+            (b1 / sum, b2 / sum)
+        } else {
+            (b1, b2)
+        };
+        TriangleHit { t, b1, b2 }
+    }
+}
+
+/// Relative slack on the edge tests, as a fraction of the triangle's extent in barycentric
+/// space (2^-12). It closes the cracks a non-watertight test leaves between triangles that
+/// share an edge or vertex (rounding can put a ray aimed at a shared edge outside both), at the
+/// price of triangles overlapping their neighbours by 0.024% of their size.
+pub(crate) const EDGE_SLACK: f32 = 1.0 / 4096.0;
+
+/// What the Möller–Trumbore test needs of a triangle, computed once at build time.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct PreparedTriangle {
+    /// First vertex.
+    pub v0: V3<f32>,
+    /// v0 - v1 (the negated first edge).
+    pub e01: V3<f32>,
+    /// v2 - v0.
+    pub e02: V3<f32>,
+    /// (v1 - v0) × (v2 - v0): the unnormalised geometric normal, zero when degenerate.
+    pub n: V3<f32>,
+}
+
+impl PreparedTriangle {
+    pub fn new(tri: &Triangle) -> PreparedTriangle {
+        let v0 = V3::from(tri.v0);
+        let v1 = V3::from(tri.v1);
+        let v2 = V3::from(tri.v2);
+        let e1 = v1.sub(v0);
+        let e02 = v2.sub(v0);
+        PreparedTriangle {
+            v0,
+            e01: v0.sub(v1),
+            e02,
+            n: e1.cross(e02),
+        }
+    }
+
+    /// True if some ray can hit it: finite vertices and a normal longer than its rounding
+    /// error, |n| > 8ε |e1| |e2| (ε = 2^-23).
+    pub fn is_hittable(&self) -> bool {
+        let finite = |v: V3<f32>| v.x.is_finite() && v.y.is_finite() && v.z.is_finite();
+        let len2 = |v: V3<f32>| v.dot(v);
+        let min_sin = 8.0 * f32::EPSILON;
+        finite(self.v0)
+            && finite(self.e01)
+            && finite(self.e02)
+            && finite(self.n)
+            && len2(self.n) > min_sin * min_sin * len2(self.e01) * len2(self.e02)
+    }
+}
+
+/// Sign of a lane: ±1 (taking the sign bit of zeros).
+pub(crate) trait Signum: Lane {
+    fn signum_lane(self) -> Self;
+}
+
+impl Signum for f32 {
+    #[inline(always)]
+    fn signum_lane(self) -> f32 {
+        self.signum()
+    }
+}
+
+impl Signum for glam::Vec4 {
+    #[inline(always)]
+    fn signum_lane(self) -> glam::Vec4 {
+        self.signum()
+    }
+}
+
+/// The Möller–Trumbore quantities, all multiplied by the sign of the determinant so the
+/// tests need no division: the hit is inside when `u, v >= 0` and `u + v <= abs_den`, at
+/// distance `t_num / abs_den`.
+pub(crate) struct MtQuantities<T> {
+    /// b1 · |det|.
+    pub u: T,
+    /// b2 · |det|.
+    pub v: T,
+    /// t · |det|.
+    pub t_num: T,
+    /// |det| = |n · dir|.
+    pub abs_den: T,
+}
+
+/// Möller–Trumbore with a precomputed normal (the formulation Embree uses): one cross
+/// product and four dot products per triangle.
+#[inline(always)]
+pub(crate) fn moller_trumbore<T: Signum>(
+    v0: V3<T>,
+    e01: V3<T>,
+    e02: V3<T>,
+    n: V3<T>,
+    org: V3<T>,
+    dir: V3<T>,
+) -> MtQuantities<T> {
+    let c = v0.sub(org);
+    let r = c.cross(dir);
+    let den = n.dot(dir);
+    let s = den.signum_lane();
+    MtQuantities {
+        u: r.dot(e02) * s,
+        v: r.dot(e01) * s,
+        t_num: c.dot(n) * s,
+        abs_den: den * s,
+    }
+}

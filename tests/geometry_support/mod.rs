@@ -1,0 +1,372 @@
+//! Shared by the geometry tests and the ray benchmark: a small deterministic random number
+//! generator, sampling helpers and scene generators (Cornell box, a furnished interior, a
+//! large terrain).
+#![allow(dead_code)] // each test or bench target uses its own part of this module
+
+use glam::{Vec2, Vec3};
+use kiln::geometry::{Ray, Triangle};
+
+/// SplitMix64: a tiny, fast, deterministic generator (Steele, Lea and Flood 2014).
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Rng {
+        Rng(seed ^ 0x9E37_79B9_7F4A_7C15)
+    }
+
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn f32(&mut self) -> f32 {
+        (self.next_u64() >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
+    }
+
+    /// Uniform in [lo, hi).
+    pub fn range(&mut self, lo: f32, hi: f32) -> f32 {
+        lo + (hi - lo) * self.f32()
+    }
+
+    /// Uniform in [0, n).
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.next_u64() % n as u64) as usize
+    }
+
+    pub fn vec2(&mut self) -> Vec2 {
+        Vec2::new(self.f32(), self.f32())
+    }
+
+    /// Uniform in the box [lo, hi).
+    pub fn in_box(&mut self, lo: Vec3, hi: Vec3) -> Vec3 {
+        Vec3::new(
+            self.range(lo.x, hi.x),
+            self.range(lo.y, hi.y),
+            self.range(lo.z, hi.z),
+        )
+    }
+
+    /// Uniform on the unit sphere.
+    pub fn unit_vector(&mut self) -> Vec3 {
+        let z = self.range(-1.0, 1.0);
+        let phi = self.range(0.0, std::f32::consts::TAU);
+        let r = (1.0 - z * z).max(0.0).sqrt();
+        Vec3::new(r * phi.cos(), r * phi.sin(), z)
+    }
+
+    /// Cosine-distributed unit direction about unit normal `n`.
+    pub fn cosine_about(&mut self, n: Vec3) -> Vec3 {
+        let u = self.vec2();
+        let r = u.x.sqrt();
+        let phi = std::f32::consts::TAU * u.y;
+        let (t, b) = n.any_orthonormal_pair();
+        let z = (1.0 - u.x).max(0.0).sqrt();
+        (t * (r * phi.cos()) + b * (r * phi.sin()) + n * z).normalize()
+    }
+}
+
+/// Two triangles of the quad a, b, c, d (corners in order); front is counter-clockwise.
+pub fn quad(out: &mut Vec<Triangle>, a: Vec3, b: Vec3, c: Vec3, d: Vec3) {
+    out.push(Triangle {
+        v0: a,
+        v1: b,
+        v2: c,
+    });
+    out.push(Triangle {
+        v0: a,
+        v1: c,
+        v2: d,
+    });
+}
+
+/// An axis-aligned box as 12 triangles facing outwards.
+pub fn cuboid(out: &mut Vec<Triangle>, lo: Vec3, hi: Vec3) {
+    let p = |x: bool, y: bool, z: bool| {
+        Vec3::new(
+            if x { hi.x } else { lo.x },
+            if y { hi.y } else { lo.y },
+            if z { hi.z } else { lo.z },
+        )
+    };
+    let (f, t) = (false, true);
+    quad(out, p(f, f, f), p(f, t, f), p(t, t, f), p(t, f, f)); // -z
+    quad(out, p(f, f, t), p(t, f, t), p(t, t, t), p(f, t, t)); // +z
+    quad(out, p(f, f, f), p(f, f, t), p(f, t, t), p(f, t, f)); // -x
+    quad(out, p(t, f, f), p(t, t, f), p(t, t, t), p(t, f, t)); // +x
+    quad(out, p(f, f, f), p(t, f, f), p(t, f, t), p(f, f, t)); // -y
+    quad(out, p(f, t, f), p(f, t, t), p(t, t, t), p(t, t, f)); // +y
+}
+
+/// A `cols` × `rows` grid of quads over the parallelogram at `origin` spanned by `u`, `v`.
+pub fn grid(out: &mut Vec<Triangle>, origin: Vec3, u: Vec3, v: Vec3, cols: usize, rows: usize) {
+    let at =
+        |i: usize, j: usize| origin + u * (i as f32 / cols as f32) + v * (j as f32 / rows as f32);
+    for j in 0..rows {
+        for i in 0..cols {
+            quad(out, at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1));
+        }
+    }
+}
+
+/// A UV sphere with `stacks` × `slices` quads, facing outwards.
+pub fn sphere(out: &mut Vec<Triangle>, centre: Vec3, radius: f32, stacks: usize, slices: usize) {
+    let at = |i: usize, j: usize| {
+        let theta = std::f32::consts::PI * i as f32 / stacks as f32;
+        let phi = std::f32::consts::TAU * j as f32 / slices as f32;
+        centre
+            + radius
+                * Vec3::new(
+                    theta.sin() * phi.cos(),
+                    theta.cos(),
+                    theta.sin() * phi.sin(),
+                )
+    };
+    for i in 0..stacks {
+        for j in 0..slices {
+            quad(out, at(i, j), at(i, j + 1), at(i + 1, j + 1), at(i + 1, j));
+        }
+    }
+}
+
+/// The Cornell box from the measured data (`/work/shared/reference/cornell-box.md`), in
+/// metres, the light dropped 0.5 mm below the ceiling: 36 triangles facing into the box.
+pub fn cornell_box() -> Vec<Triangle> {
+    let mm = |x: f32, y: f32, z: f32| Vec3::new(x, y, z) * 0.001;
+    let quads: [[[f32; 3]; 4]; 16] = [
+        [
+            [552.8, 0.0, 0.0],
+            [0.0, 0.0, 0.0],
+            [0.0, 0.0, 559.2],
+            [549.6, 0.0, 559.2],
+        ],
+        [
+            [343.0, 548.3, 227.0],
+            [343.0, 548.3, 332.0],
+            [213.0, 548.3, 332.0],
+            [213.0, 548.3, 227.0],
+        ],
+        [
+            [556.0, 548.8, 0.0],
+            [556.0, 548.8, 559.2],
+            [0.0, 548.8, 559.2],
+            [0.0, 548.8, 0.0],
+        ],
+        [
+            [549.6, 0.0, 559.2],
+            [0.0, 0.0, 559.2],
+            [0.0, 548.8, 559.2],
+            [556.0, 548.8, 559.2],
+        ],
+        [
+            [0.0, 0.0, 559.2],
+            [0.0, 0.0, 0.0],
+            [0.0, 548.8, 0.0],
+            [0.0, 548.8, 559.2],
+        ],
+        [
+            [552.8, 0.0, 0.0],
+            [549.6, 0.0, 559.2],
+            [556.0, 548.8, 559.2],
+            [556.0, 548.8, 0.0],
+        ],
+        [
+            [130.0, 165.0, 65.0],
+            [82.0, 165.0, 225.0],
+            [240.0, 165.0, 272.0],
+            [290.0, 165.0, 114.0],
+        ],
+        [
+            [290.0, 0.0, 114.0],
+            [290.0, 165.0, 114.0],
+            [240.0, 165.0, 272.0],
+            [240.0, 0.0, 272.0],
+        ],
+        [
+            [130.0, 0.0, 65.0],
+            [130.0, 165.0, 65.0],
+            [290.0, 165.0, 114.0],
+            [290.0, 0.0, 114.0],
+        ],
+        [
+            [82.0, 0.0, 225.0],
+            [82.0, 165.0, 225.0],
+            [130.0, 165.0, 65.0],
+            [130.0, 0.0, 65.0],
+        ],
+        [
+            [240.0, 0.0, 272.0],
+            [240.0, 165.0, 272.0],
+            [82.0, 165.0, 225.0],
+            [82.0, 0.0, 225.0],
+        ],
+        [
+            [423.0, 330.0, 247.0],
+            [265.0, 330.0, 296.0],
+            [314.0, 330.0, 456.0],
+            [472.0, 330.0, 406.0],
+        ],
+        [
+            [423.0, 0.0, 247.0],
+            [423.0, 330.0, 247.0],
+            [472.0, 330.0, 406.0],
+            [472.0, 0.0, 406.0],
+        ],
+        [
+            [472.0, 0.0, 406.0],
+            [472.0, 330.0, 406.0],
+            [314.0, 330.0, 456.0],
+            [314.0, 0.0, 456.0],
+        ],
+        [
+            [314.0, 0.0, 456.0],
+            [314.0, 330.0, 456.0],
+            [265.0, 330.0, 296.0],
+            [265.0, 0.0, 296.0],
+        ],
+        [
+            [265.0, 0.0, 296.0],
+            [265.0, 330.0, 296.0],
+            [423.0, 330.0, 247.0],
+            [423.0, 0.0, 247.0],
+        ],
+    ];
+    let mut out = Vec::new();
+    for q in quads {
+        let [a, b, c, d] = q.map(|[x, y, z]| mm(x, y, z));
+        quad(&mut out, a, b, c, d);
+    }
+    out
+}
+
+/// Camera of the Cornell box: position and view direction (metres), vertical field of view.
+pub const CORNELL_CAMERA: (Vec3, Vec3, f32) = (
+    Vec3::new(0.278, 0.273, -0.8),
+    Vec3::new(0.0, 0.0, 1.0),
+    0.686, // 2 atan(12.5 / 35) radians
+);
+
+/// A furnished room of about 57k triangles (20 × 4 × 20 units): subdivided walls, floor and
+/// ceiling facing inwards, 300 boxes (tables, shelves, crates) and 26 tessellated spheres.
+pub fn interior(seed: u64) -> Vec<Triangle> {
+    let mut rng = Rng::new(seed);
+    let mut out = Vec::new();
+    let (w, h) = (20.0, 4.0);
+    let n = 32;
+    // Room shell, normals inwards.
+    grid(&mut out, Vec3::ZERO, Vec3::Z * w, Vec3::X * w, n, n); // floor
+    grid(&mut out, Vec3::Y * h, Vec3::X * w, Vec3::Z * w, n, n); // ceiling
+    grid(&mut out, Vec3::ZERO, Vec3::X * w, Vec3::Y * h, n, n); // z = 0
+    grid(&mut out, Vec3::Z * w, Vec3::Y * h, Vec3::X * w, n, n); // z = w
+    grid(&mut out, Vec3::ZERO, Vec3::Y * h, Vec3::Z * w, n, n); // x = 0
+    grid(&mut out, Vec3::X * w, Vec3::Z * w, Vec3::Y * h, n, n); // x = w
+    for _ in 0..300 {
+        let size = Vec3::new(
+            rng.range(0.2, 2.0),
+            rng.range(0.1, 2.5),
+            rng.range(0.2, 2.0),
+        );
+        let lo = rng.in_box(Vec3::new(0.1, 0.0, 0.1), Vec3::new(w - 2.1, 1.0, w - 2.1));
+        let lo = Vec3::new(lo.x, if rng.f32() < 0.7 { 0.0 } else { lo.y }, lo.z);
+        cuboid(&mut out, lo, lo + size);
+    }
+    for _ in 0..26 {
+        let r = rng.range(0.2, 0.8);
+        let c = rng.in_box(Vec3::new(1.0, r, 1.0), Vec3::new(w - 1.0, h - r, w - 1.0));
+        sphere(&mut out, c, r, 24, 32);
+    }
+    out
+}
+
+/// A point and view direction inside [`interior`] looking across the room.
+pub const INTERIOR_CAMERA: (Vec3, Vec3, f32) =
+    (Vec3::new(1.0, 1.7, 1.0), Vec3::new(0.7, -0.1, 0.7), 1.2);
+
+/// About a million triangles: a 600 × 600 displaced terrain (720k triangles) with 20 000
+/// boxes standing on it (240k).
+pub fn terrain(seed: u64) -> Vec<Triangle> {
+    let mut rng = Rng::new(seed);
+    let n = 600;
+    let size = 1000.0;
+    let height = |x: f32, z: f32| {
+        20.0 * (x * 0.013).sin() * (z * 0.011).cos()
+            + 6.0 * (x * 0.051 + 1.0).sin() * (z * 0.047 + 2.0).sin()
+            + 1.5 * (x * 0.23).cos() * (z * 0.19).sin()
+    };
+    let at = |i: usize, j: usize| {
+        let (x, z) = (i as f32 * size / n as f32, j as f32 * size / n as f32);
+        Vec3::new(x, height(x, z), z)
+    };
+    let mut out = Vec::with_capacity(2 * n * n + 12 * 20_000);
+    for j in 0..n {
+        for i in 0..n {
+            quad(
+                &mut out,
+                at(i, j),
+                at(i, j + 1),
+                at(i + 1, j + 1),
+                at(i + 1, j),
+            );
+        }
+    }
+    for _ in 0..20_000 {
+        let (x, z) = (rng.range(0.0, size - 10.0), rng.range(0.0, size - 10.0));
+        let s = Vec3::new(
+            rng.range(1.0, 10.0),
+            rng.range(2.0, 30.0),
+            rng.range(1.0, 10.0),
+        );
+        let lo = Vec3::new(x, height(x, z) - 2.0, z);
+        cuboid(&mut out, lo, lo + s);
+    }
+    out
+}
+
+/// Camera above [`terrain`], looking across it.
+pub const TERRAIN_CAMERA: (Vec3, Vec3, f32) = (
+    Vec3::new(100.0, 80.0, 100.0),
+    Vec3::new(0.7, -0.25, 0.7),
+    1.0,
+);
+
+/// `width` × `height` pinhole camera rays (row by row) from `eye` along `forward`, with
+/// vertical field of view `fov` radians.
+pub fn camera_rays(camera: (Vec3, Vec3, f32), width: usize, height: usize) -> Vec<Ray> {
+    let (eye, forward, fov) = camera;
+    let f = forward.normalize();
+    let right = f.cross(Vec3::Y).normalize();
+    let up = right.cross(f);
+    let half = (fov * 0.5).tan();
+    let aspect = width as f32 / height as f32;
+    let mut rays = Vec::with_capacity(width * height);
+    for j in 0..height {
+        for i in 0..width {
+            let sx = (2.0 * (i as f32 + 0.5) / width as f32 - 1.0) * half * aspect;
+            let sy = (1.0 - 2.0 * (j as f32 + 0.5) / height as f32) * half;
+            rays.push(Ray::new(eye, (f + right * sx + up * sy).normalize()));
+        }
+    }
+    rays
+}
+
+/// `count` cosine-distributed rays leaving uniformly chosen points of random triangles
+/// on their front side (the scene generators face their surfaces into the open), spawned
+/// with the surface's error bound.
+pub fn bounce_rays(triangles: &[Triangle], count: usize, seed: u64) -> Vec<Ray> {
+    let mut rng = Rng::new(seed);
+    let mut rays = Vec::with_capacity(count);
+    while rays.len() < count {
+        let tri = &triangles[rng.below(triangles.len())];
+        let n = tri.normal();
+        if n == Vec3::ZERO {
+            continue;
+        }
+        let (b1, b2) = Triangle::sample_uniform(rng.vec2());
+        let w = rng.cosine_about(n);
+        rays.push(tri.surface_point(b1, b2).spawn_ray(n, w));
+    }
+    rays
+}

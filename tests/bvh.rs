@@ -3,7 +3,7 @@
 
 mod geometry_support;
 
-use geometry_support::{cuboid, quad, Rng};
+use geometry_support::{bounce_rays, cuboid, interior, quad, Rng};
 use glam::{Vec2, Vec3};
 use kiln::geometry::{Bvh, Hit, Ray, Triangle};
 use proptest::prelude::*;
@@ -159,6 +159,18 @@ fn random_soups_match_brute_force() {
                 check_against_brute(&bvh, &tris, &ray, t_max);
             }
         }
+    }
+}
+
+/// Rays leaving the surfaces of a furnished room (axis-aligned, with boxes standing on the
+/// floor and coplanar faces) agree with brute force; this caught hits in the edge slack
+/// falling outside unpadded triangle boxes.
+#[test]
+fn interior_bounce_rays_match_brute_force() {
+    let tris = interior(1);
+    let bvh = Bvh::build(&tris);
+    for ray in bounce_rays(&tris, 1500, 3) {
+        check_against_brute(&bvh, &tris, &ray, f32::INFINITY);
     }
 }
 

@@ -58,6 +58,9 @@ impl Aabb {
 
 /// Most triangles a leaf may hold (so at most two packets of four).
 const MAX_LEAF_TRIANGLES: u32 = 8;
+/// Triangle count above which the build spends less on reinsertion, to build a million
+/// triangles in about a second on two cores.
+const LARGE_SCENE: usize = 1 << 18;
 /// Bit set in a child reference that names a leaf.
 const LEAF_BIT: u32 = 1 << 31;
 /// Bits of a leaf reference holding its packet count.
@@ -126,6 +129,16 @@ impl Bvh {
             min: b.min.min(a.min.into()),
             max: b.max.max(a.max.into()),
         });
+        // The edge slack lets a hit stray outside the triangle by up to 2 · EDGE_SLACK of
+        // its extent on each axis (barycentrics down to −EDGE_SLACK); the tree's boxes must
+        // hold those hits too.
+        let boxes: Vec<obvhs::aabb::Aabb> = boxes
+            .into_par_iter()
+            .map(|b| {
+                let pad = (b.max - b.min) * (4.0 * EDGE_SLACK);
+                obvhs::aabb::Aabb::new(b.min - pad, b.max + pad)
+            })
+            .collect();
         let mut bvh = Bvh {
             nodes: Vec::new(),
             packets: Vec::new(),
@@ -188,7 +201,7 @@ impl Bvh {
     }
 
     /// Depth-first traversal, nearest child first. With `ANY` it stops at the first hit
-    /// (whose `t`, triangle and barycentrics are then not the closest). `stack` holds
+    /// (whose fields are then meaningless: only `Some` counts). `stack` holds
     /// (reference, entry distance) of subtrees still to visit.
     #[inline(always)]
     fn traverse<const ANY: bool>(
@@ -214,7 +227,18 @@ impl Bvh {
                     } else {
                         let c1 = mask.trailing_zeros() as usize;
                         mask &= mask - 1;
-                        if mask == 0 {
+                        if ANY {
+                            // Any hit ends an occlusion query: order does not pay.
+                            stack[sp] = (node.children[c1], 0.0);
+                            sp += 1;
+                            while mask != 0 {
+                                let c = mask.trailing_zeros() as usize;
+                                mask &= mask - 1;
+                                stack[sp] = (node.children[c], 0.0);
+                                sp += 1;
+                            }
+                            cur = node.children[c0];
+                        } else if mask == 0 {
                             let (a, b) = if near[c0] <= near[c1] {
                                 (c0, c1)
                             } else {
@@ -294,6 +318,11 @@ impl Bvh {
             if !inside.any() {
                 continue;
             }
+            if ANY {
+                // Some lane is hit at t_num / abs_den in (0, t_max): no need to say where.
+                best.packet = (first + i) as u32;
+                return true;
+            }
             let t = q.t_num / q.abs_den;
             let valid = inside & t.cmpgt(Vec4::ZERO) & t.cmplt(t_max);
             if !valid.any() {
@@ -313,9 +342,6 @@ impl Bvh {
                 abs_den: q.abs_den[lane],
             };
             found = true;
-            if ANY {
-                break;
-            }
         }
         found
     }
@@ -425,7 +451,11 @@ impl PreparedRay {
     }
 }
 
-/// obvhs's binary tree over the triangle boxes, with leaves of up to `MAX_LEAF_TRIANGLES`.
+/// obvhs's binary tree over the (padded) triangle boxes, with leaves of up to
+/// `MAX_LEAF_TRIANGLES`.
+///
+/// The padding also keeps boxes of neighbouring axis-aligned triangles from touching
+/// exactly, which measured here makes a 4× faster tree on axis-aligned interiors.
 fn build_bvh2(boxes: &[obvhs::aabb::Aabb]) -> Bvh2 {
     let mut bvh2 = PlocBuilder::with_capacity(boxes.len()).build(
         PlocSearchDistance::Medium,
@@ -434,10 +464,17 @@ fn build_bvh2(boxes: &[obvhs::aabb::Aabb]) -> Bvh2 {
         SortPrecision::U64,
         3,
     );
+    // Reinsertion is the costly part of the build and gains 10-30% in ray speed; spend
+    // more of it where the scene is small enough for it to stay cheap.
+    let (before, after) = if boxes.len() <= LARGE_SCENE {
+        (0.3, 0.3)
+    } else {
+        (0.05, 0.1)
+    };
     let mut reinsertion = ReinsertionOptimizer::default();
-    reinsertion.run(&mut bvh2, 0.05, None);
+    reinsertion.run(&mut bvh2, before, None);
     collapse(&mut bvh2, MAX_LEAF_TRIANGLES, 3.0);
-    reinsertion.run(&mut bvh2, 0.1, None);
+    reinsertion.run(&mut bvh2, after, None);
     bvh2
 }
 

@@ -20,7 +20,9 @@ use rayon::prelude::*;
 use super::lanes::V3;
 use super::ray::Ray;
 use super::surface::gamma;
-use super::triangle::{moller_trumbore, PreparedTriangle, Triangle, TriangleHit, EDGE_SLACK};
+use super::triangle::{
+    moller_trumbore, PreparedTriangle, Triangle, TriangleHit, EDGE_SLACK, T_MAX_WIDENING,
+};
 
 /// The closest intersection: distance along the ray, triangle index into the slice the BVH
 /// was built from, barycentrics of v1 and v2.
@@ -285,7 +287,7 @@ impl Bvh {
                 }
                 sp -= 1;
                 let (next, near) = stack[sp];
-                if near < best.t {
+                if near <= best.t * FAR_WIDENING {
                     cur = next;
                     break;
                 }
@@ -309,24 +311,25 @@ impl Bvh {
             let q = moller_trumbore(p.v0, p.e01, p.e02, p.n, r.org, r.dir);
             let slack = q.abs_den * Vec4::splat(EDGE_SLACK);
             let t_max = Vec4::splat(best.t);
+            let t_max_widened = Vec4::splat(best.t * T_MAX_WIDENING);
             let inside = q.abs_den.cmpgt(Vec4::ZERO)
                 & q.u.cmpge(-slack)
                 & q.v.cmpge(-slack)
                 & (q.u + q.v).cmple(q.abs_den + slack)
                 & q.t_num.cmpgt(Vec4::ZERO)
-                & q.t_num.cmplt(q.abs_den * t_max);
+                & q.t_num.cmplt(q.abs_den * t_max_widened);
             if !inside.any() {
                 continue;
-            }
-            if ANY {
-                // Some lane is hit at t_num / abs_den in (0, t_max): no need to say where.
-                best.packet = (first + i) as u32;
-                return true;
             }
             let t = q.t_num / q.abs_den;
             let valid = inside & t.cmpgt(Vec4::ZERO) & t.cmplt(t_max);
             if !valid.any() {
                 continue;
+            }
+            if ANY {
+                // Some lane is hit in (0, t_max): no need to say which.
+                best.packet = (first + i) as u32;
+                return true;
             }
             let t = Vec4::select(valid, t, Vec4::INFINITY);
             let t_hit = t.min_element();
@@ -406,10 +409,9 @@ struct PreparedRay {
     near: [usize; 3],
 }
 
-/// Far box distances are scaled by this to cover the rounding of the slab test (Ize 2013).
-fn far_widening() -> f32 {
-    1.0 + 2.0 * gamma(3)
-}
+/// Far box distances (and t_max, against which boxes are culled) are scaled by this to cover
+/// the rounding of the slab test (Ize 2013).
+const FAR_WIDENING: f32 = 1.0 + 2.0 * gamma(3);
 
 impl PreparedRay {
     fn new(ray: &Ray) -> PreparedRay {
@@ -446,7 +448,9 @@ impl PreparedRay {
         let ty1 = (p[ny ^ 1] - self.org.y) * self.inv_dir.y;
         let tz1 = (p[nz ^ 1] - self.org.z) * self.inv_dir.z;
         let t_near = tx0.max(ty0).max(tz0).max(Vec4::ZERO);
-        let t_far = (tx1.min(ty1).min(tz1) * Vec4::splat(far_widening())).min(Vec4::splat(t_max));
+        // Widened after clamping to t_max as well: a triangle lying in a box face may be
+        // hit a few ulps before that face's computed distance.
+        let t_far = tx1.min(ty1).min(tz1).min(Vec4::splat(t_max)) * Vec4::splat(FAR_WIDENING);
         (t_near.cmple(t_far).bitmask(), t_near)
     }
 }

@@ -7,7 +7,7 @@ use super::ray::Ray;
 
 /// pbrt's γ(n) = nε / (1 − nε), ε = 2^-24 (half an ulp of 1): a bound on the relative error
 /// of n chained single-precision operations.
-pub fn gamma(n: i32) -> f32 {
+pub const fn gamma(n: i32) -> f32 {
     let ne = n as f32 * (f32::EPSILON * 0.5);
     ne / (1.0 - ne)
 }

@@ -85,7 +85,7 @@ impl Triangle {
             && q.v >= -(q.abs_den * EDGE_SLACK)
             && q.u + q.v <= q.abs_den + q.abs_den * EDGE_SLACK
             && q.t_num > 0.0
-            && q.t_num < q.abs_den * t_max;
+            && q.t_num < q.abs_den * (t_max * T_MAX_WIDENING);
         if !accepted {
             return None;
         }
@@ -127,6 +127,12 @@ impl TriangleHit {
 /// share an edge or vertex (rounding can put a ray aimed at a shared edge outside both), at the
 /// price of triangles overlapping their neighbours by 0.024% of their size.
 pub(crate) const EDGE_SLACK: f32 = 1.0 / 4096.0;
+
+/// The division-free distance test `t_num < abs_den · t_max` runs against t_max widened by
+/// this, so that it never rejects a hit whose divided distance is below t_max (the exact
+/// test after the division decides); otherwise a closer hit a few ulps below the current
+/// one, on a coplanar triangle, could be lost depending on the order of the tests.
+pub(crate) const T_MAX_WIDENING: f32 = 1.0 + 4.0 * f32::EPSILON;
 
 /// What the Möller–Trumbore test needs of a triangle, computed once at build time.
 #[derive(Clone, Copy, Debug, Default)]

@@ -20,7 +20,9 @@ use rayon::prelude::*;
 use super::lanes::V3;
 use super::ray::Ray;
 use super::surface::gamma;
-use super::triangle::{moller_trumbore, PreparedTriangle, Triangle, TriangleHit, EDGE_SLACK};
+use super::triangle::{
+    moller_trumbore, PreparedTriangle, Triangle, TriangleHit, EDGE_SLACK, T_MAX_WIDENING,
+};
 
 /// The closest intersection: distance along the ray, triangle index into the slice the BVH
 /// was built from, barycentrics of v1 and v2.
@@ -58,6 +60,9 @@ impl Aabb {
 
 /// Most triangles a leaf may hold (so at most two packets of four).
 const MAX_LEAF_TRIANGLES: u32 = 8;
+/// Triangle count above which the build spends less on reinsertion, to build a million
+/// triangles in about a second on two cores.
+const LARGE_SCENE: usize = 1 << 18;
 /// Bit set in a child reference that names a leaf.
 const LEAF_BIT: u32 = 1 << 31;
 /// Bits of a leaf reference holding its packet count.
@@ -126,6 +131,16 @@ impl Bvh {
             min: b.min.min(a.min.into()),
             max: b.max.max(a.max.into()),
         });
+        // The edge slack lets a hit stray outside the triangle by up to 2 · EDGE_SLACK of
+        // its extent on each axis (barycentrics down to −EDGE_SLACK); the tree's boxes must
+        // hold those hits too.
+        let boxes: Vec<obvhs::aabb::Aabb> = boxes
+            .into_par_iter()
+            .map(|b| {
+                let pad = (b.max - b.min) * (4.0 * EDGE_SLACK);
+                obvhs::aabb::Aabb::new(b.min - pad, b.max + pad)
+            })
+            .collect();
         let mut bvh = Bvh {
             nodes: Vec::new(),
             packets: Vec::new(),
@@ -188,7 +203,7 @@ impl Bvh {
     }
 
     /// Depth-first traversal, nearest child first. With `ANY` it stops at the first hit
-    /// (whose `t`, triangle and barycentrics are then not the closest). `stack` holds
+    /// (whose fields are then meaningless: only `Some` counts). `stack` holds
     /// (reference, entry distance) of subtrees still to visit.
     #[inline(always)]
     fn traverse<const ANY: bool>(
@@ -214,7 +229,18 @@ impl Bvh {
                     } else {
                         let c1 = mask.trailing_zeros() as usize;
                         mask &= mask - 1;
-                        if mask == 0 {
+                        if ANY {
+                            // Any hit ends an occlusion query: order does not pay.
+                            stack[sp] = (node.children[c1], 0.0);
+                            sp += 1;
+                            while mask != 0 {
+                                let c = mask.trailing_zeros() as usize;
+                                mask &= mask - 1;
+                                stack[sp] = (node.children[c], 0.0);
+                                sp += 1;
+                            }
+                            cur = node.children[c0];
+                        } else if mask == 0 {
                             let (a, b) = if near[c0] <= near[c1] {
                                 (c0, c1)
                             } else {
@@ -261,7 +287,7 @@ impl Bvh {
                 }
                 sp -= 1;
                 let (next, near) = stack[sp];
-                if near < best.t {
+                if near <= best.t * FAR_WIDENING {
                     cur = next;
                     break;
                 }
@@ -285,12 +311,13 @@ impl Bvh {
             let q = moller_trumbore(p.v0, p.e01, p.e02, p.n, r.org, r.dir);
             let slack = q.abs_den * Vec4::splat(EDGE_SLACK);
             let t_max = Vec4::splat(best.t);
+            let t_max_widened = Vec4::splat(best.t * T_MAX_WIDENING);
             let inside = q.abs_den.cmpgt(Vec4::ZERO)
                 & q.u.cmpge(-slack)
                 & q.v.cmpge(-slack)
                 & (q.u + q.v).cmple(q.abs_den + slack)
                 & q.t_num.cmpgt(Vec4::ZERO)
-                & q.t_num.cmplt(q.abs_den * t_max);
+                & q.t_num.cmplt(q.abs_den * t_max_widened);
             if !inside.any() {
                 continue;
             }
@@ -298,6 +325,11 @@ impl Bvh {
             let valid = inside & t.cmpgt(Vec4::ZERO) & t.cmplt(t_max);
             if !valid.any() {
                 continue;
+            }
+            if ANY {
+                // Some lane is hit in (0, t_max): no need to say which.
+                best.packet = (first + i) as u32;
+                return true;
             }
             let t = Vec4::select(valid, t, Vec4::INFINITY);
             let t_hit = t.min_element();
@@ -313,9 +345,6 @@ impl Bvh {
                 abs_den: q.abs_den[lane],
             };
             found = true;
-            if ANY {
-                break;
-            }
         }
         found
     }
@@ -380,10 +409,9 @@ struct PreparedRay {
     near: [usize; 3],
 }
 
-/// Far box distances are scaled by this to cover the rounding of the slab test (Ize 2013).
-fn far_widening() -> f32 {
-    1.0 + 2.0 * gamma(3)
-}
+/// Far box distances (and t_max, against which boxes are culled) are scaled by this to cover
+/// the rounding of the slab test (Ize 2013).
+const FAR_WIDENING: f32 = 1.0 + 2.0 * gamma(3);
 
 impl PreparedRay {
     fn new(ray: &Ray) -> PreparedRay {
@@ -420,12 +448,18 @@ impl PreparedRay {
         let ty1 = (p[ny ^ 1] - self.org.y) * self.inv_dir.y;
         let tz1 = (p[nz ^ 1] - self.org.z) * self.inv_dir.z;
         let t_near = tx0.max(ty0).max(tz0).max(Vec4::ZERO);
-        let t_far = (tx1.min(ty1).min(tz1) * Vec4::splat(far_widening())).min(Vec4::splat(t_max));
+        // Widened after clamping to t_max as well: a triangle lying in a box face may be
+        // hit a few ulps before that face's computed distance.
+        let t_far = tx1.min(ty1).min(tz1).min(Vec4::splat(t_max)) * Vec4::splat(FAR_WIDENING);
         (t_near.cmple(t_far).bitmask(), t_near)
     }
 }
 
-/// obvhs's binary tree over the triangle boxes, with leaves of up to `MAX_LEAF_TRIANGLES`.
+/// obvhs's binary tree over the (padded) triangle boxes, with leaves of up to
+/// `MAX_LEAF_TRIANGLES`.
+///
+/// The padding also keeps boxes of neighbouring axis-aligned triangles from touching
+/// exactly, which measured here makes a 4× faster tree on axis-aligned interiors.
 fn build_bvh2(boxes: &[obvhs::aabb::Aabb]) -> Bvh2 {
     let mut bvh2 = PlocBuilder::with_capacity(boxes.len()).build(
         PlocSearchDistance::Medium,
@@ -434,10 +468,17 @@ fn build_bvh2(boxes: &[obvhs::aabb::Aabb]) -> Bvh2 {
         SortPrecision::U64,
         3,
     );
+    // Reinsertion is the costly part of the build and gains 10-30% in ray speed; spend
+    // more of it where the scene is small enough for it to stay cheap.
+    let (before, after) = if boxes.len() <= LARGE_SCENE {
+        (0.3, 0.3)
+    } else {
+        (0.05, 0.1)
+    };
     let mut reinsertion = ReinsertionOptimizer::default();
-    reinsertion.run(&mut bvh2, 0.05, None);
+    reinsertion.run(&mut bvh2, before, None);
     collapse(&mut bvh2, MAX_LEAF_TRIANGLES, 3.0);
-    reinsertion.run(&mut bvh2, 0.1, None);
+    reinsertion.run(&mut bvh2, after, None);
     bvh2
 }
 

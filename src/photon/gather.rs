@@ -1,0 +1,209 @@
+//! Precomputed irradiance (Christensen 1999) and final gathering.
+//!
+//! A texel's irradiance is split by the path the light took to it, so that every path is
+//! counted exactly once:
+//!
+//! - L D (straight from a light): shadow rays, outside this module;
+//! - L S+ D (through or off specular surfaces only): the caustic map at the texel;
+//! - L (S|D)* D (S|D)* D (at least one diffuse bounce before the texel): final gathering.
+//!   Cosine rays leave the texel, pass specular surfaces (each lobe chosen stochastically)
+//!   and stop at the first diffuse surface y, whose outgoing radiance albedo(y)·E(y)/π is
+//!   looked up from the precomputed irradiance. E(y) is *all* light arriving at y (direct,
+//!   caustic and indirect photons of the global map): for the texel each of those paths has
+//!   bounced diffusely at y. A gather ray never adds emitted radiance it sees, not even after
+//!   specular bounces: L D and L S+ D paths belong to the first two terms.
+
+use super::map::{EstimateSettings, PhotonMap, PhotonPaths};
+use super::storage::{OctUnit, PackedRgb};
+use super::PhotonMaps;
+use crate::geometry::{Ray, SurfacePosition};
+use crate::material::{Lobe, Transport};
+use crate::math::{sampling, Frame, Rgb, Rng};
+use crate::scene::Scene;
+use glam::Vec3;
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
+use std::f32::consts::{FRAC_1_PI, PI};
+use std::num::NonZeroUsize;
+
+/// Irradiance estimated once at a subset of the global photons, so that a final-gather lookup
+/// is a nearest-neighbour query instead of a k-NN estimate.
+pub struct PrecomputedIrradiance {
+    /// Normal and irradiance (W/m²) at each point; the tree's items index it.
+    points: Vec<(OctUnit, PackedRgb)>,
+    tree: Option<ImmutableKdTree<f32, 3>>,
+    /// Largest distance (m) at which a lookup accepts a point.
+    max_radius: f32,
+    /// Smallest cosine between a point's normal and the query normal.
+    min_normal_cos: f32,
+}
+
+/// Candidates a lookup examines for one with a matching normal.
+const LOOKUP_CANDIDATES: usize = 4;
+
+impl PrecomputedIrradiance {
+    /// Estimates the total irradiance (all paths) at every `every`-th photon of `global`, in
+    /// parallel.
+    pub fn compute(global: &PhotonMap, every: usize, settings: &EstimateSettings) -> Self {
+        let sites: Vec<_> = global.photons().iter().step_by(every.max(1)).collect();
+        let points: Vec<(OctUnit, PackedRgb)> = sites
+            .par_iter()
+            .map(|ph| {
+                let e = global.irradiance(ph.position(), ph.normal(), PhotonPaths::All, settings);
+                (OctUnit::pack(ph.normal()), PackedRgb::pack(e))
+            })
+            .collect();
+        let positions: Vec<[f32; 3]> = sites.iter().map(|ph| ph.point()).collect();
+        let tree = (!positions.is_empty()).then(|| {
+            ImmutableKdTree::new_from_slice_parallel(&positions)
+                .expect("point count fits the k-d tree's u32 items")
+        });
+        PrecomputedIrradiance {
+            points,
+            tree,
+            max_radius: settings.max_radius,
+            min_normal_cos: settings.min_normal_cos,
+        }
+    }
+
+    /// Number of points with a precomputed irradiance.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// Irradiance (W/m²) of the nearest point to `p` whose normal matches `n`, `None` when no
+    /// such point lies within the max radius.
+    pub fn lookup(&self, p: Vec3, n: Vec3) -> Option<Rgb> {
+        let tree = self.tree.as_ref()?;
+        let r2 = self.max_radius * self.max_radius;
+        tree.query(&p.to_array())
+            .nearest_n::<SquaredEuclidean<f32>>(
+                NonZeroUsize::new(LOOKUP_CANDIDATES).expect("nonzero"),
+            )
+            .within(r2)
+            .execute()
+            .into_iter()
+            .map(|f| &self.points[f.item as usize])
+            .find(|(normal, _)| normal.unpack().dot(n) >= self.min_normal_cos)
+            .map(|(_, e)| e.unpack())
+    }
+}
+
+impl PhotonMaps {
+    /// Precomputes the irradiance at every `every`-th global photon (Christensen uses every
+    /// 4th) with the global estimate settings, for [`PhotonMaps::gather_indirect`].
+    pub fn precompute_irradiance(&mut self, every: usize) {
+        self.irradiance = Some(PrecomputedIrradiance::compute(
+            &self.global,
+            every,
+            &self.global_estimate,
+        ));
+    }
+
+    /// Total irradiance (W/m²) arriving at a diffuse point `p` on the side of `n`: the
+    /// precomputed value when there is one, else a k-NN estimate from the global map.
+    fn irradiance_at(&self, p: Vec3, n: Vec3) -> Rgb {
+        self.irradiance
+            .as_ref()
+            .and_then(|pre| pre.lookup(p, n))
+            .unwrap_or_else(|| {
+                self.global
+                    .irradiance(p, n, PhotonPaths::All, &self.global_estimate)
+            })
+    }
+
+    /// Indirect irradiance E_ind in W/m² at the front face of a surface point `at` (geometric
+    /// normal `ng`, shading normal `ns`, both unit and on the same side) by final gathering
+    /// with `rays` cosine-distributed rays: E_ind = π · mean of the radiance the rays bring
+    /// back, which is the light that bounced diffusely at least once before reaching `at`
+    /// (see the module documentation for what is left to shadow rays and the caustic map).
+    /// Uses the precomputed irradiance when [`PhotonMaps::precompute_irradiance`] has run.
+    pub fn gather_indirect(
+        &self,
+        scene: &Scene,
+        at: &SurfacePosition,
+        ng: Vec3,
+        ns: Vec3,
+        rays: u32,
+        rng: &mut Rng,
+    ) -> Rgb {
+        if rays == 0 {
+            return Rgb::BLACK;
+        }
+        let frame = Frame::from_normal(ns);
+        let shift = rng.next_vec2();
+        let mut sum = Rgb::BLACK;
+        for i in 0..rays {
+            let wi = frame.to_world(sampling::cosine_hemisphere(sampling::r2(i, shift)));
+            if wi.dot(ng) <= 0.0 {
+                continue;
+            }
+            sum += self.gather_radiance(scene, at.spawn_ray(ng, wi), rng);
+        }
+        sum * (PI / rays as f32)
+    }
+
+    /// Radiance (W/(m²·sr)) arriving along `ray` from the first diffuse surface it reaches,
+    /// through specular surfaces.
+    fn gather_radiance(&self, scene: &Scene, mut ray: Ray, rng: &mut Rng) -> Rgb {
+        let mut throughput = Rgb::WHITE;
+        let mut radiance = Rgb::BLACK;
+        for _ in 0..self.max_depth {
+            let Some(hit) = scene.intersect(&ray, f32::INFINITY) else {
+                break;
+            };
+            let wo = -ray.dir;
+            let ng = hit.geometric_normal;
+            let front = wo.dot(ng) > 0.0;
+            let surface = scene.surface_material(&hit);
+            let diffuse = surface.diffuse_weight();
+            if diffuse > 0.0 && (front || scene.materials[hit.material as usize].double_sided) {
+                let n_side = if front { ng } else { -ng };
+                let e = self.irradiance_at(hit.position.p, n_side);
+                radiance += throughput * surface.diffuse_albedo() * e * FRAC_1_PI;
+            }
+            // The specular lobes, chosen in proportion to their weights, carry the rest.
+            let specular = 1.0 - diffuse;
+            if specular <= 0.0 {
+                break;
+            }
+            let u = (diffuse + rng.next_f32() * specular).min(sampling::ONE_MINUS_EPSILON);
+            let bsdf = surface.choose_bsdf(u);
+            let sample = bsdf.sample(
+                hit.shading_normal,
+                wo,
+                rng.next_vec2(),
+                rng.next_f32(),
+                Transport::Radiance,
+            );
+            let Some(sample) = sample.filter(|s| {
+                let same_side = s.wi.dot(ng) * wo.dot(ng) > 0.0;
+                same_side == (s.lobe != Lobe::SpecularTransmission)
+            }) else {
+                break;
+            };
+            throughput *= sample.weight * specular;
+            ray = Ray::new(hit.position.spawn_origin(ng, sample.wi), sample.wi);
+        }
+        radiance
+    }
+
+    /// Caustic irradiance (L S+ D) in W/m² at `p` on the side of `n`, from the caustic map.
+    pub fn caustic_irradiance(&self, p: Vec3, n: Vec3) -> Rgb {
+        self.caustic
+            .irradiance(p, n, PhotonPaths::All, &self.caustic_estimate)
+    }
+
+    /// Indirect irradiance (W/m²) at `p` on the side of `n` straight from the density
+    /// estimates, without gathering (`--indirect photons`, a fast preview): the global map's
+    /// photons with a diffuse bounce plus the caustic map.
+    pub fn indirect_estimate(&self, p: Vec3, n: Vec3) -> Rgb {
+        self.global
+            .irradiance(p, n, PhotonPaths::DiffuseIndirect, &self.global_estimate)
+            + self.caustic_irradiance(p, n)
+    }
+}

@@ -1,0 +1,194 @@
+//! A photon map: the stored photons and a k-d tree over their positions, with kernel density
+//! estimates of irradiance.
+
+use super::storage::{Photon, CAUSTIC, DIRECT};
+use crate::math::Rgb;
+use glam::Vec3;
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use std::f32::consts::PI;
+use std::num::NonZeroUsize;
+
+/// The 2-D kernel that weights photons by their distance d from the query point, out to the
+/// radius r of the estimate.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kernel {
+    /// Epanechnikov, w = 1 − d²/r², integral πr²/2. The lowest-variance of the two: the
+    /// relative variance of a k-NN estimate from Poisson photons is (4/3)/(k − 2).
+    Epanechnikov,
+    /// Jensen's cone filter with k = 1, w = 1 − d/r, integral πr²/3. Sharper (caustic edges),
+    /// relative variance (3/2)/(k − 2).
+    Cone,
+}
+
+impl Kernel {
+    /// Weight of a photon at squared distance `d2` in an estimate of squared radius `r2`.
+    fn weight(self, d2: f32, r2: f32) -> f32 {
+        match self {
+            Kernel::Epanechnikov => (1.0 - d2 / r2).max(0.0),
+            Kernel::Cone => (1.0 - (d2 / r2).sqrt()).max(0.0),
+        }
+    }
+
+    /// ∫ w dA over the disc of radius r, divided by πr².
+    fn normalisation(self) -> f32 {
+        match self {
+            Kernel::Epanechnikov => 0.5,
+            Kernel::Cone => 1.0 / 3.0,
+        }
+    }
+
+    /// E[w²]/E[w]² for photons uniform in the disc: the factor c in the relative variance
+    /// c/(q(k − 2)) of a k-NN estimate from Poisson-distributed photons of which a fraction q
+    /// pass the filters. Tests derive their tolerances from it.
+    pub fn variance_factor(self) -> f64 {
+        match self {
+            Kernel::Epanechnikov => 4.0 / 3.0,
+            Kernel::Cone => 1.5,
+        }
+    }
+}
+
+/// Which photon paths an estimate counts (Heckbert's notation, L light, S specular, D diffuse;
+/// the last D is the query surface).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PhotonPaths {
+    /// L (S|D)* D: all light arriving at the surface.
+    All,
+    /// L D: straight from a light.
+    Direct,
+    /// Everything but L D: L (S|D)+ D.
+    Indirect,
+    /// Paths with at least one diffuse bounce before the surface, L (S|D)* D (S|D)* D: the
+    /// indirect light less the caustics (which the caustic map estimates more sharply).
+    DiffuseIndirect,
+}
+
+impl PhotonPaths {
+    fn accepts(self, flags: u8) -> bool {
+        match self {
+            PhotonPaths::All => true,
+            PhotonPaths::Direct => flags & DIRECT != 0,
+            PhotonPaths::Indirect => flags & DIRECT == 0,
+            PhotonPaths::DiffuseIndirect => flags & (DIRECT | CAUSTIC) == 0,
+        }
+    }
+}
+
+/// How an irradiance estimate gathers photons.
+#[derive(Clone, Copy, Debug)]
+pub struct EstimateSettings {
+    /// Photons in the k-nearest-neighbour estimate.
+    pub k: usize,
+    /// Largest estimate radius in metres: where fewer than `k` photons lie within it, the
+    /// estimate is a fixed-radius one over this disc.
+    pub max_radius: f32,
+    pub kernel: Kernel,
+    /// Photons whose stored surface normal makes a cosine below this with the query normal
+    /// belong to another surface (a corner, the other side of a thin wall) and are skipped.
+    pub min_normal_cos: f32,
+}
+
+impl EstimateSettings {
+    /// `k` photons with `kernel`, the max radius adapted to `map`: four times the radius that
+    /// holds `k` photons at the map's mean density over `surface_area` (m²), so regions down
+    /// to 1/16 of the mean density still get a k-NN estimate and darker ones a fixed-radius
+    /// one. Normal cosine threshold 0.9.
+    pub fn adaptive(map: &PhotonMap, surface_area: f32, k: usize, kernel: Kernel) -> Self {
+        let photons = map.len().max(1) as f32;
+        let mean_radius = (k as f32 * surface_area / (PI * photons)).sqrt();
+        EstimateSettings {
+            k,
+            max_radius: 4.0 * mean_radius,
+            kernel,
+            min_normal_cos: 0.9,
+        }
+    }
+}
+
+/// Stored photons with a k-d tree over their positions.
+pub struct PhotonMap {
+    /// In the order they were stored (emission order); the tree's items index it.
+    photons: Vec<Photon>,
+    tree: Option<ImmutableKdTree<f32, 3>>,
+}
+
+impl PhotonMap {
+    /// Builds the k-d tree (in parallel on the current rayon pool).
+    pub fn build(photons: Vec<Photon>) -> PhotonMap {
+        let tree = if photons.is_empty() {
+            None
+        } else {
+            let points: Vec<[f32; 3]> = photons.iter().map(Photon::point).collect();
+            Some(
+                ImmutableKdTree::new_from_slice_parallel(&points)
+                    .expect("photon count fits the k-d tree's u32 items"),
+            )
+        };
+        PhotonMap { photons, tree }
+    }
+
+    /// Number of stored photons.
+    pub fn len(&self) -> usize {
+        self.photons.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.photons.is_empty()
+    }
+
+    /// The photons, in emission order.
+    pub fn photons(&self) -> &[Photon] {
+        &self.photons
+    }
+
+    /// Bytes held: the photons plus the k-d tree (its points and items, 16 bytes a photon).
+    pub fn memory_bytes(&self) -> usize {
+        self.photons.len() * (std::mem::size_of::<Photon>() + 16)
+    }
+
+    /// Irradiance in W/m² arriving at point `p` on the side of the unit normal `n`, estimated
+    /// from the `settings.k` nearest photons of the chosen `paths` (within the max radius)
+    /// that lie on a surface facing `n` and arrived from in front of it:
+    /// E = Σ Φ·w(d) / (∫w dA), the kernel's radius being the distance to the k-th nearest
+    /// photon (which gets weight 0: this makes the estimate unbiased for uniform density).
+    pub fn irradiance(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        paths: PhotonPaths,
+        settings: &EstimateSettings,
+    ) -> Rgb {
+        let Some(tree) = &self.tree else {
+            return Rgb::BLACK;
+        };
+        let Some(k) = NonZeroUsize::new(settings.k) else {
+            return Rgb::BLACK;
+        };
+        let max_r2 = settings.max_radius * settings.max_radius;
+        let found = tree
+            .query(&p.to_array())
+            .nearest_n::<SquaredEuclidean<f32>>(k)
+            .within(max_r2)
+            .execute();
+        let r2 = if found.len() == k.get() {
+            found.iter().fold(0.0f32, |m, f| m.max(f.distance))
+        } else {
+            max_r2
+        };
+        if r2.is_nan() || r2 <= 0.0 {
+            return Rgb::BLACK;
+        }
+        let mut sum = Rgb::BLACK;
+        for f in &found {
+            let photon = &self.photons[f.item as usize];
+            if !paths.accepts(photon.flags())
+                || photon.normal().dot(n) < settings.min_normal_cos
+                || photon.incident().dot(n) <= 0.0
+            {
+                continue;
+            }
+            sum += photon.flux() * settings.kernel.weight(f.distance, r2);
+        }
+        sum / (settings.kernel.normalisation() * PI * r2)
+    }
+}

@@ -1,0 +1,537 @@
+//! Photon mapping against closed forms.
+//!
+//! Tolerances come from the variance of the k-NN estimate. For Poisson-distributed photons of
+//! equal flux, a kernel estimate whose radius is the distance to the k-th nearest photon is
+//! unbiased and has relative variance c/(q(k − 2)), where c = E[w²]/E[w]² of the kernel
+//! (4/3 Epanechnikov, 3/2 cone) and q the fraction of photons the estimate keeps (paths,
+//! normals): [`poisson_sigma`]. Photons straight from a light are an image of the
+//! low-discrepancy emission sequence; their local errors measured here are at or below the
+//! Poisson figure, so that σ is used throughout. Checks are at 4σ, for single points and for
+//! means over points whose photon neighbourhoods do not overlap (σ/√m).
+
+use glam::Vec3;
+use kiln::material::fresnel_dielectric;
+use kiln::math::rng::Domain;
+use kiln::math::{Rgb, Rng};
+use kiln::photon::fixtures::{LightDesc, MaterialDesc, SceneBuilder};
+use kiln::photon::{
+    fixtures, trace_photons, EstimateSettings, Kernel, Photon, PhotonMap, PhotonMaps, PhotonPaths,
+    PhotonSettings, DIRECT,
+};
+use kiln::scene::Scene;
+use std::f32::consts::PI;
+
+fn trace(scene: &Scene, photons: u64, seed: u64) -> PhotonMaps {
+    let settings = PhotonSettings {
+        photons,
+        seed,
+        ..PhotonSettings::default()
+    };
+    trace_photons(scene, &settings, &|_| {})
+}
+
+/// Relative standard deviation of a k-NN estimate from Poisson photons (module docs).
+fn poisson_sigma(kernel: Kernel, k: usize, q: f64) -> f64 {
+    (kernel.variance_factor() / (q * (k as f64 - 2.0))).sqrt()
+}
+
+fn settings(k: usize, max_radius: f32, kernel: Kernel) -> EstimateSettings {
+    EstimateSettings {
+        k,
+        max_radius,
+        kernel,
+        min_normal_cos: 0.9,
+    }
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// Relative error of the grey estimate `e` against `expected`, all channels.
+fn rel_err(e: Rgb, expected: f64) -> f64 {
+    e.to_array()
+        .iter()
+        .map(|&c| (c as f64 - expected) / expected)
+        .fold(0.0, |m: f64, x| if x.abs() > m.abs() { x } else { m })
+}
+
+/// A large black floor (albedo 0) at y = 0.
+fn black_floor(b: &mut SceneBuilder, half: f32) {
+    let black = b.material(MaterialDesc::diffuse([0.0; 3]));
+    b.square_y(black, Vec3::ZERO, 2.0 * half, false);
+}
+
+/// The Cornell box with a mirror block and a glass block, for energy and determinism.
+fn specular_cornell() -> Scene {
+    let mut b = fixtures::cornell_box();
+    let mirror = b.material(MaterialDesc::mirror([0.9; 3]));
+    let glass = b.material(MaterialDesc::glass(1.5));
+    b.cuboid(
+        mirror,
+        Vec3::new(0.1, 0.0, 0.1),
+        Vec3::new(0.3, 0.2, 0.3),
+        false,
+    );
+    b.cuboid(
+        glass,
+        Vec3::new(0.5, 0.7, 0.6),
+        Vec3::new(0.7, 0.8, 0.8),
+        false,
+    );
+    b.light(LightDesc::Point {
+        position: Vec3::new(0.3, 0.8, 0.7),
+        intensity: 0.5,
+    });
+    b.load("specular-cornell").unwrap()
+}
+
+#[test]
+fn photon_is_at_most_32_bytes() {
+    assert!(std::mem::size_of::<Photon>() <= 32);
+}
+
+#[test]
+fn energy_balance_and_emitted_power() {
+    let scene = specular_cornell();
+    let n = 100_000;
+    let maps = trace(&scene, n, 3);
+    let s = &maps.stats;
+    let sphere = scene.bounding_sphere();
+    let powers: Vec<Rgb> = scene.lights.iter().map(|l| l.power(sphere)).collect();
+    let total: f64 = powers.iter().map(|p| p.r as f64).sum();
+    // Stratified light choice: light l gets N·pmf(l) ± 1 photons of flux P_l/(N·pmf(l)), so
+    // the emitted total is off by at most Σ_l P_l/(N·pmf(l)) = Σ_l ΣP/N, plus f32 rounding.
+    let tol = powers.len() as f64 * total / n as f64 + 1e-5 * total;
+    for c in 0..3 {
+        assert!(
+            (s.emitted_power[c] - total).abs() <= tol,
+            "emitted {} vs {total}",
+            s.emitted_power[c]
+        );
+        let imbalance = s.energy_imbalance()[c];
+        assert!(imbalance.abs() <= 1e-9 * total, "imbalance {imbalance} W");
+    }
+    assert_eq!(s.emitted, n);
+    assert!(s.stored_caustic > 0, "{s:?}");
+    assert!(s.absorbed[0] > 0.0 && s.escaped[0] > 0.0);
+    assert_eq!(s.stored_global, maps.global.len() as u64);
+    assert_eq!(s.stored_caustic, maps.caustic.len() as u64);
+    println!(
+        "emitted {:.6} W of {total:.6} W, absorbed {:.6}, escaped {:.6}, dropped {:.3e}, \
+         imbalance {:.3e}",
+        s.emitted_power[0],
+        s.absorbed[0],
+        s.escaped[0],
+        s.dropped[0],
+        s.energy_imbalance()[0]
+    );
+}
+
+#[test]
+fn tracing_is_bit_identical_across_thread_counts() {
+    let scene = specular_cornell();
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| trace(&scene, 30_000, 11))
+    };
+    let (a, b) = (run(1), run(2));
+    assert!(a.global.photons() == b.global.photons());
+    assert!(a.caustic.photons() == b.caustic.photons());
+    let (mut sa, mut sb) = (a.stats.clone(), b.stats.clone());
+    sa.seconds = 0.0;
+    sb.seconds = 0.0;
+    assert_eq!(sa, sb);
+    assert!(!a.global.is_empty() && !a.caustic.is_empty());
+}
+
+/// A point light of intensity I at height h over a black floor: E = I·h/d³.
+#[test]
+fn point_light_over_black_floor() {
+    let (intensity, h) = (10.0f32, 1.0f32);
+    let mut b = SceneBuilder::new();
+    black_floor(&mut b, 10.0);
+    b.light(LightDesc::Point {
+        position: Vec3::new(0.0, h, 0.0),
+        intensity,
+    });
+    let scene = b.load("point-over-floor").unwrap();
+    let maps = trace(&scene, 1_000_000, 5);
+    assert!(maps.caustic.is_empty());
+    let k = 1000;
+    let est = settings(k, 0.5, Kernel::Epanechnikov);
+    let sigma = poisson_sigma(Kernel::Epanechnikov, k, 1.0);
+    let mut errors = Vec::new();
+    for x in [0.0f32, 0.4, 0.8, 1.2, 1.6] {
+        let p = Vec3::new(x, 0.0, 0.3 * x);
+        let d = (p - Vec3::new(0.0, h, 0.0)).length();
+        let expected = (intensity * h / (d * d * d)) as f64;
+        let all = maps.global.irradiance(p, Vec3::Y, PhotonPaths::All, &est);
+        let direct = maps
+            .global
+            .irradiance(p, Vec3::Y, PhotonPaths::Direct, &est);
+        let indirect = maps
+            .global
+            .irradiance(p, Vec3::Y, PhotonPaths::Indirect, &est);
+        // Every photon on a black floor is direct.
+        assert_eq!(all, direct);
+        assert_eq!(indirect, Rgb::BLACK);
+        let err = rel_err(all, expected);
+        println!(
+            "point light: x {x}: E {:.5} expected {expected:.5}, error {err:+.4}",
+            all.r
+        );
+        assert!(
+            err.abs() < 4.0 * sigma,
+            "x {x}: {err} > 4σ = {}",
+            4.0 * sigma
+        );
+        errors.push(err);
+    }
+    let m = mean(&errors);
+    assert!(
+        m.abs() < 4.0 * sigma / (errors.len() as f64).sqrt(),
+        "mean {m}"
+    );
+    // The photons: all flagged direct, none bounced.
+    assert!(maps
+        .global
+        .photons()
+        .iter()
+        .all(|p| p.flags() == DIRECT && p.bounces() == 0));
+}
+
+/// Form factor from a differential area to the parallel rectangle [0, X]×[0, Y] (in units of
+/// the distance c, signed extents) with the area element below the corner (Howell B-3):
+/// F = 1/(2π)·[X/√(1+X²)·atan(Y/√(1+X²)) + Y/√(1+Y²)·atan(X/√(1+Y²))]. Odd in X and in Y,
+/// so inclusion–exclusion over the four corners gives any rectangle.
+fn corner_form_factor(x: f64, y: f64) -> f64 {
+    let (sx, sy) = ((1.0 + x * x).sqrt(), (1.0 + y * y).sqrt());
+    (x / sx * (y / sx).atan() + y / sy * (x / sy).atan()) / (2.0 * std::f64::consts::PI)
+}
+
+/// Irradiance from a Lambertian rectangle [x0,x1]×[z0,z1] of radiance L at height h onto a
+/// parallel receiver at the origin: E = π·L·F.
+fn rectangle_irradiance(radiance: f64, h: f64, x0: f64, x1: f64, z0: f64, z1: f64) -> f64 {
+    let g = |x: f64, z: f64| corner_form_factor(x / h, z / h);
+    let f = g(x1, z1) - g(x0, z1) - g(x1, z0) + g(x0, z0);
+    std::f64::consts::PI * radiance * f
+}
+
+#[test]
+fn rectangle_form_factor_closed_form() {
+    // An infinite plane subtends the whole hemisphere: F = 1.
+    let big = 1e7;
+    assert!(
+        (rectangle_irradiance(1.0, 1.0, -big, big, -big, big) / std::f64::consts::PI - 1.0).abs()
+            < 1e-6
+    );
+    // A unit square at distance 1, centred: 4·F(0.5, 0.5) = 0.23954.
+    let f = rectangle_irradiance(1.0, 1.0, -0.5, 0.5, -0.5, 0.5) / std::f64::consts::PI;
+    assert!((f - 0.239_54).abs() < 1e-4, "{f}");
+}
+
+/// A 1×1 emitter of radiance L at height h facing a black floor.
+#[test]
+fn square_emitter_over_black_floor() {
+    let (radiance, h) = (2.0f32, 1.0f32);
+    let mut b = SceneBuilder::new();
+    black_floor(&mut b, 10.0);
+    let emitter = b.material(MaterialDesc::diffuse([0.0; 3]).emitting(radiance));
+    b.square_y(emitter, Vec3::new(0.0, h, 0.0), 1.0, true);
+    let scene = b.load("square-emitter").unwrap();
+    let maps = trace(&scene, 1_000_000, 9);
+    let k = 2000;
+    let est = settings(k, 0.5, Kernel::Epanechnikov);
+    let sigma = poisson_sigma(Kernel::Epanechnikov, k, 1.0);
+    let mut errors = Vec::new();
+    for (x, z) in [
+        (0.0, 0.0),
+        (0.3, 0.0),
+        (0.5, 0.5),
+        (0.7, 0.2),
+        (1.0, 0.0),
+        (0.2, 0.9),
+    ] {
+        let expected = rectangle_irradiance(
+            radiance as f64,
+            h as f64,
+            -0.5 - x,
+            0.5 - x,
+            -0.5 - z,
+            0.5 - z,
+        );
+        let p = Vec3::new(x as f32, 0.0, z as f32);
+        let e = maps
+            .global
+            .irradiance(p, Vec3::Y, PhotonPaths::Direct, &est);
+        let err = rel_err(e, expected);
+        println!(
+            "square emitter: ({x}, {z}): E {:.5} expected {expected:.5}, error {err:+.4}",
+            e.r
+        );
+        assert!(
+            err.abs() < 4.0 * sigma,
+            "({x}, {z}): {err} > 4σ = {}",
+            4.0 * sigma
+        );
+        errors.push(err);
+    }
+    let m = mean(&errors);
+    assert!(
+        m.abs() < 4.0 * sigma / (errors.len() as f64).sqrt(),
+        "mean {m}"
+    );
+}
+
+/// A closed cube whose six faces have albedo ρ = 0.5 and emit Le = 1 inward: the irradiance at
+/// every interior surface point is πLe/(1 − ρ) = 2π, of which π direct and π indirect.
+#[test]
+fn furnace_box() {
+    let mut b = SceneBuilder::new();
+    let wall = b.material(MaterialDesc::diffuse([0.5; 3]).emitting(1.0));
+    b.cuboid(wall, Vec3::ZERO, Vec3::ONE, true);
+    let scene = b.load("furnace").unwrap();
+    let mut maps = trace(&scene, 300_000, 1);
+    let s = &maps.stats;
+    assert!(
+        s.escaped[0].abs() < 1e-9 * s.emitted_power[0],
+        "closed box leaks: {s:?}"
+    );
+
+    // Nine points on each face, 0.25 m apart; the estimate radius (~0.06 m at k = 1000) keeps
+    // their neighbourhoods disjoint.
+    let mut points = Vec::new();
+    for axis in 0..3 {
+        for side in [0.0f32, 1.0] {
+            for (u, v) in [0.25f32, 0.5, 0.75]
+                .iter()
+                .flat_map(|&u| [0.25f32, 0.5, 0.75].map(|v| (u, v)))
+            {
+                let mut p = Vec3::ZERO;
+                p[axis] = side;
+                p[(axis + 1) % 3] = u;
+                p[(axis + 2) % 3] = v;
+                let mut n = Vec3::ZERO;
+                n[axis] = if side == 0.0 { 1.0 } else { -1.0 };
+                points.push((p, n));
+            }
+        }
+    }
+    let k = 1000;
+    let est = settings(k, 0.3, Kernel::Epanechnikov);
+    let m = points.len() as f64;
+    // Half of the stored photons are direct, half indirect.
+    for (paths, expected, q) in [
+        (PhotonPaths::All, 2.0 * PI, 1.0),
+        (PhotonPaths::Direct, PI, 0.5),
+        (PhotonPaths::Indirect, PI, 0.5),
+        (PhotonPaths::DiffuseIndirect, PI, 0.5),
+    ] {
+        let errors: Vec<f64> = points
+            .iter()
+            .map(|&(p, n)| rel_err(maps.global.irradiance(p, n, paths, &est), expected as f64))
+            .collect();
+        let sigma = poisson_sigma(Kernel::Epanechnikov, k, q) / m.sqrt();
+        let mean_err = mean(&errors);
+        println!(
+            "furnace {paths:?}: mean error {mean_err:+.4} (4σ = {:.4})",
+            4.0 * sigma
+        );
+        assert!(
+            mean_err.abs() < (4.0 * sigma).min(0.03),
+            "{paths:?}: {mean_err}"
+        );
+    }
+
+    // Final gathering: every gather ray sees L = ρ·2π/π = 1, so E_ind = π; the fast path too.
+    maps.precompute_irradiance(4);
+    let rays = 256;
+    let mut gathered = Vec::new();
+    let mut fast = Vec::new();
+    for (i, &(p, n)) in points.iter().enumerate() {
+        let at = kiln::geometry::SurfacePosition {
+            p,
+            error: Vec3::splat(1e-6),
+        };
+        let mut rng = Rng::new(2, Domain::Texel, i as u64);
+        gathered.push(rel_err(
+            maps.gather_indirect(&scene, &at, n, n, rays, &mut rng),
+            PI as f64,
+        ));
+        fast.push(rel_err(maps.indirect_estimate(p, n), PI as f64));
+    }
+    // Each ray reads a different precomputed point (k = 100 estimate) and the gather itself
+    // has no variance here (the radiance is 1 everywhere), so the statistical error is tiny;
+    // what remains is the density estimate's boundary bias at precomputed points near the
+    // cube's edges (their disc is cut by the edge). The specification's 3 % bounds both.
+    let k_pre = maps.global_estimate.k;
+    let sigma = poisson_sigma(Kernel::Epanechnikov, k_pre, 1.0) / (m * rays as f64).sqrt();
+    let mean_gather = mean(&gathered);
+    let worst = gathered.iter().fold(0.0f64, |w, e| w.max(e.abs()));
+    println!(
+        "furnace gather: mean error {mean_gather:+.4}, worst point {worst:.4} \
+         (statistical 4σ = {:.4})",
+        4.0 * sigma
+    );
+    assert!(mean_gather.abs() < 0.03 && worst < 0.03, "{gathered:?}");
+    let sigma_fast = poisson_sigma(Kernel::Epanechnikov, k_pre, 0.5) / m.sqrt();
+    let mean_fast = mean(&fast);
+    println!(
+        "furnace photons-only indirect: mean error {mean_fast:+.4} (4σ = {:.4})",
+        4.0 * sigma_fast
+    );
+    assert!(mean_fast.abs() < 4.0 * sigma_fast, "{mean_fast}");
+}
+
+/// A glass slab (ior 1.5, 0.1 m thick) under a directional light over a black floor: under
+/// the slab E = (1 − R)²/(1 − R²)·E0 (all orders of internal reflection), R = 0.04, all of it
+/// caustic; beside the slab E = E0, all of it direct.
+#[test]
+fn glass_slab_caustic() {
+    let e0 = 1.0f32;
+    let mut b = SceneBuilder::new();
+    black_floor(&mut b, 2.0);
+    let glass = b.material(MaterialDesc::glass(1.5));
+    b.cuboid(
+        glass,
+        Vec3::new(-1.0, 0.5, -1.0),
+        Vec3::new(1.0, 0.6, 1.0),
+        false,
+    );
+    b.light(LightDesc::Directional {
+        direction: -Vec3::Y,
+        irradiance: e0,
+    });
+    let scene = b.load("glass-slab").unwrap();
+    let maps = trace(&scene, 1_000_000, 4);
+    let r = fresnel_dielectric(1.0, 1.5) as f64;
+    assert!((r - 0.04).abs() < 1e-6);
+    let expected = (1.0 - r) * (1.0 - r) / (1.0 - r * r) * e0 as f64;
+    let k = 1000;
+    let est = settings(k, 0.3, Kernel::Epanechnikov);
+    // The fraction of photons transmitted (q ≈ 0.92) is a Bernoulli thinning.
+    let sigma = poisson_sigma(Kernel::Epanechnikov, k, 1.0);
+    let mut errors = Vec::new();
+    for (x, z) in [-0.5f32, 0.0, 0.5]
+        .iter()
+        .flat_map(|&x| [-0.5f32, 0.0, 0.5].map(|z| (x, z)))
+    {
+        let p = Vec3::new(x, 0.0, z);
+        let e = maps.caustic.irradiance(p, Vec3::Y, PhotonPaths::All, &est);
+        let err = rel_err(e, expected);
+        assert!(err.abs() < 4.0 * sigma, "({x}, {z}): {err}");
+        // No direct light reaches the floor under the slab.
+        let direct = maps
+            .global
+            .irradiance(p, Vec3::Y, PhotonPaths::Direct, &est);
+        assert_eq!(direct, Rgb::BLACK);
+        errors.push(err);
+    }
+    let m = mean(&errors);
+    println!(
+        "glass slab: caustic E mean {:.5} vs {expected:.5}, mean error {m:+.4}",
+        expected * (1.0 + m)
+    );
+    assert!(
+        m.abs() < 4.0 * sigma / (errors.len() as f64).sqrt(),
+        "mean {m}"
+    );
+    // Beside the slab (farther from it than the max radius): direct light only.
+    for p in [Vec3::new(1.5, 0.0, 0.0), Vec3::new(0.0, 0.0, -1.5)] {
+        let e = maps.global.irradiance(p, Vec3::Y, PhotonPaths::All, &est);
+        let err = rel_err(e, e0 as f64);
+        println!("beside slab {p}: E {:.5}, error {err:+.4}", e.r);
+        assert!(err.abs() < 4.0 * sigma, "{p}: {err}");
+        assert_eq!(
+            maps.caustic.irradiance(p, Vec3::Y, PhotonPaths::All, &est),
+            Rgb::BLACK
+        );
+    }
+}
+
+/// The k-d tree estimate matches a brute-force k-NN over the same photons.
+#[test]
+fn estimate_matches_brute_force() {
+    let mut rng = Rng::new(8, Domain::Test, 0);
+    let photons: Vec<Photon> = (0..20_000)
+        .map(|i| {
+            let p = Vec3::new(rng.next_f32(), 0.02 * rng.next_f32(), rng.next_f32());
+            // Some photons on a tilted surface, some from behind, some indirect.
+            let n = if i % 7 == 0 { Vec3::X } else { Vec3::Y };
+            let incident = if i % 11 == 0 {
+                -Vec3::Y
+            } else {
+                Vec3::new(0.3, 1.0, 0.0).normalize()
+            };
+            let flux = Rgb::new(rng.next_f32(), rng.next_f32(), 0.5);
+            Photon::new(
+                p,
+                flux,
+                incident,
+                n,
+                (i % 3) as u32,
+                if i % 3 == 0 { DIRECT } else { 0 },
+            )
+        })
+        .collect();
+    let map = PhotonMap::build(photons.clone());
+    for kernel in [Kernel::Epanechnikov, Kernel::Cone] {
+        let est = settings(50, 0.2, kernel);
+        for j in 0..50 {
+            let q = Vec3::new(rng.next_f32(), 0.01, rng.next_f32());
+            for paths in [PhotonPaths::All, PhotonPaths::Direct, PhotonPaths::Indirect] {
+                let mut d: Vec<(f32, usize)> = photons
+                    .iter()
+                    .enumerate()
+                    .map(|(i, ph)| ((ph.position() - q).length_squared(), i))
+                    .filter(|&(d2, _)| d2 <= 0.04)
+                    .collect();
+                d.sort_by(|a, b| a.partial_cmp(b).unwrap());
+                d.truncate(est.k);
+                let r2 = if d.len() == est.k {
+                    d[est.k - 1].0
+                } else {
+                    0.04
+                };
+                let mut sum = [0.0f64; 3];
+                for &(d2, i) in &d {
+                    let ph = &photons[i];
+                    let keep = match paths {
+                        PhotonPaths::All => true,
+                        PhotonPaths::Direct => ph.flags() & DIRECT != 0,
+                        _ => ph.flags() & DIRECT == 0,
+                    };
+                    if !keep || ph.normal().dot(Vec3::Y) < 0.9 || ph.incident().dot(Vec3::Y) <= 0.0
+                    {
+                        continue;
+                    }
+                    let s = (d2 / r2) as f64;
+                    let w = match kernel {
+                        Kernel::Epanechnikov => 1.0 - s,
+                        Kernel::Cone => 1.0 - s.sqrt(),
+                    };
+                    for (c, f) in sum.iter_mut().zip(ph.flux().to_array()) {
+                        *c += f as f64 * w;
+                    }
+                }
+                let norm = match kernel {
+                    Kernel::Epanechnikov => 0.5,
+                    Kernel::Cone => 1.0 / 3.0,
+                } * std::f64::consts::PI
+                    * r2 as f64;
+                let e = map.irradiance(q, Vec3::Y, paths, &est);
+                for (got, want) in e.to_array().into_iter().zip(sum) {
+                    let want = want / norm;
+                    assert!(
+                        (got as f64 - want).abs() <= 1e-4 * want.abs() + 1e-6,
+                        "query {j} {kernel:?} {paths:?}: {got} vs {want}"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,77 @@
+//! Radiosity throughput: hemicube shooter rows per second (N = 128, 1 and 2 threads) in a
+//! Cornell box of a few thousand patches, and that box solved by shooting to residual 1e-3.
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use kiln::math::Rgb;
+use kiln::radiosity::fixtures::QuadScene;
+use kiln::radiosity::{solve, FormFactors, HemicubeFormFactors, PatchSet, RadiositySettings};
+use rayon::prelude::*;
+use std::time::Duration;
+
+fn hemicube_rows(c: &mut Criterion) {
+    let scene = QuadScene::cornell_box(Rgb::splat(20.0)).load("bench-cornell-rows");
+    let settings = RadiositySettings::default();
+    let patches = PatchSet::build(&scene, settings.patch_size);
+    let ff = HemicubeFormFactors::new(&scene, &patches, 128);
+    let n = patches.len();
+    let shooters: Vec<usize> = (0..64).map(|k| k * n / 64).collect();
+    let mut group = c.benchmark_group(format!("hemicube N=128, Cornell box {n} patches"));
+    group.throughput(Throughput::Elements(shooters.len() as u64));
+    group.sample_size(10);
+    group.measurement_time(Duration::from_secs(5));
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        group.bench_with_input(BenchmarkId::new("threads", threads), &threads, |b, _| {
+            b.iter(|| {
+                pool.install(|| {
+                    shooters
+                        .par_iter()
+                        .map_init(
+                            || (ff.scratch(), vec![0.0f32; n]),
+                            |(s, row), &i| {
+                                ff.row(i, s, row);
+                                row[0]
+                            },
+                        )
+                        .sum::<f32>()
+                })
+            })
+        });
+    }
+    group.finish();
+}
+
+fn cornell_solve(c: &mut Criterion) {
+    let scene = QuadScene::cornell_box(Rgb::splat(20.0)).load("bench-cornell-solve");
+    let settings = RadiositySettings::default();
+    let sol = solve(&scene, &settings, &|_| {}).unwrap();
+    let s = &sol.stats;
+    eprintln!(
+        "Cornell box: {} patches, {} steps, {} shots, residual {:.2e}, form factors {:.2} s, \
+         solve {:.2} s, row sums {:.4}..{:.4}, reciprocity mean {:.3} max {:.3} ({} pairs)",
+        s.patches,
+        s.iterations,
+        s.shots,
+        s.residual,
+        s.form_factor_seconds,
+        s.solve_seconds,
+        s.row_sums.min,
+        s.row_sums.max,
+        s.reciprocity.mean_relative_error,
+        s.reciprocity.max_relative_error,
+        s.reciprocity.pairs
+    );
+    let mut group = c.benchmark_group("Cornell box shooting to 1e-3");
+    group.sample_size(10);
+    group.measurement_time(Duration::from_secs(30));
+    group.bench_function("solve", |b| {
+        b.iter(|| solve(&scene, &settings, &|_| {}).unwrap().stats.shots)
+    });
+    group.finish();
+}
+
+criterion_group!(benches, hemicube_rows, cornell_solve);
+criterion_main!(benches);

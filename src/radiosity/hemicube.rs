@@ -1,0 +1,407 @@
+//! The hemicube (Cohen & Greenberg 1985), as in the lecture: half a cube around the shooter's
+//! centroid, its full top face and four half side faces divided into cells, each cell with a
+//! precomputed *delta form factor* ΔF (the form factor from the centre to the cell). Every
+//! patch is projected onto the five faces and scan-converted with a depth buffer, so each cell
+//! ends up showing the nearest surface (the item buffer); F_ij is the sum of ΔF over the cells
+//! that show patch j.
+//!
+//! The delta form factors are computed exactly with Lambert's formula over each cell's square
+//! (for a small cell this is the textbook ΔF = ΔA / (π(x² + y² + 1)²) on the top face and
+//! ΔF = z·ΔA / (π(y² + z² + 1)²) on a side face), so the cells of the whole hemicube sum to 1
+//! to rounding: in a closed room every row sums to 1.
+//!
+//! Each face is a perspective view with the shooter at the eye. Polygons are clipped in the
+//! face's view space against its near plane (before the perspective divide) and its four side
+//! planes, then rasterised at cell centres. A patch seen from its back is an occluder only
+//! (single-sided) or not drawn at all (double-sided: its twin faces the shooter). Specular
+//! triangles are occluders.
+
+use super::form_factors::FormFactors;
+use super::lambert::point_to_polygon;
+use super::patches::PatchSet;
+use crate::math::Frame;
+use crate::scene::Scene;
+use glam::{DVec3, Vec3};
+
+/// Item-buffer value of a cell that shows nothing.
+const EMPTY: u32 = u32::MAX;
+/// Item-buffer value of a cell that shows an occluder which is not a patch.
+const OCCLUDER: u32 = u32::MAX - 1;
+
+/// The five faces: top (view along +z), then the sides along +x, −x, +y, −y. `to_face` takes
+/// a shooter-local vector to the face's view coordinates (a, b, depth).
+#[derive(Clone, Copy, Debug)]
+enum Face {
+    Top,
+    PosX,
+    NegX,
+    PosY,
+    NegY,
+}
+
+const FACES: [Face; 5] = [Face::Top, Face::PosX, Face::NegX, Face::PosY, Face::NegY];
+
+impl Face {
+    fn to_face(self, v: Vec3) -> Vec3 {
+        match self {
+            Face::Top => Vec3::new(v.x, v.y, v.z),
+            Face::PosX => Vec3::new(v.y, v.z, v.x),
+            Face::NegX => Vec3::new(v.y, v.z, -v.x),
+            Face::PosY => Vec3::new(v.x, v.z, v.y),
+            Face::NegY => Vec3::new(v.x, v.z, -v.y),
+        }
+    }
+
+    /// Inverse of [`Face::to_face`] for a point on the face plane at depth 1.
+    fn to_local(self, a: f64, b: f64) -> DVec3 {
+        match self {
+            Face::Top => DVec3::new(a, b, 1.0),
+            Face::PosX => DVec3::new(1.0, a, b),
+            Face::NegX => DVec3::new(-1.0, a, b),
+            Face::PosY => DVec3::new(a, 1.0, b),
+            Face::NegY => DVec3::new(a, -1.0, b),
+        }
+    }
+
+    /// Lower bound of the face's b coordinate on the face plane: −1 for the top, 0 (the
+    /// horizon) for the half side faces.
+    fn b_min(self) -> f32 {
+        match self {
+            Face::Top => -1.0,
+            _ => 0.0,
+        }
+    }
+}
+
+/// Hemicube geometry and its delta form factors.
+#[derive(Clone, Debug)]
+pub struct Hemicube {
+    /// Cells along a full face edge (even).
+    resolution: usize,
+    /// ΔF per cell: the top face (N × N, row-major), then the four side faces (N × N/2 each).
+    delta: Vec<f32>,
+}
+
+impl Hemicube {
+    /// A hemicube of `resolution` × `resolution` cells on the top face.
+    ///
+    /// # Panics
+    /// When `resolution` is odd or below 2.
+    pub fn new(resolution: usize) -> Hemicube {
+        assert!(
+            resolution >= 2 && resolution.is_multiple_of(2),
+            "hemicube resolution must be even and ≥ 2, got {resolution}"
+        );
+        let h = 2.0 / resolution as f64;
+        let mut delta = Vec::with_capacity(3 * resolution * resolution);
+        for face in FACES {
+            let rows = Self::rows(face, resolution);
+            for r in 0..rows {
+                for c in 0..resolution {
+                    let a0 = -1.0 + c as f64 * h;
+                    let b0 = face.b_min() as f64 + r as f64 * h;
+                    let square = [
+                        face.to_local(a0, b0),
+                        face.to_local(a0 + h, b0),
+                        face.to_local(a0 + h, b0 + h),
+                        face.to_local(a0, b0 + h),
+                    ];
+                    delta.push(point_to_polygon(DVec3::ZERO, DVec3::Z, &square) as f32);
+                }
+            }
+        }
+        Hemicube { resolution, delta }
+    }
+
+    fn rows(face: Face, resolution: usize) -> usize {
+        match face {
+            Face::Top => resolution,
+            _ => resolution / 2,
+        }
+    }
+
+    pub fn resolution(&self) -> usize {
+        self.resolution
+    }
+
+    /// Number of cells over the five faces: 3N².
+    pub fn cell_count(&self) -> usize {
+        self.delta.len()
+    }
+
+    /// Sum of all delta form factors (1 up to rounding).
+    pub fn delta_sum(&self) -> f64 {
+        self.delta.iter().map(|&d| d as f64).sum()
+    }
+}
+
+/// Per-thread buffers of [`HemicubeFormFactors`].
+pub struct HemicubeScratch {
+    /// Nearest 1/depth per cell (0: nothing drawn).
+    inv_depth: Vec<f32>,
+    /// Patch index (or [`EMPTY`], [`OCCLUDER`]) per cell.
+    item: Vec<u32>,
+    /// Shooter-local corners and item id of everything drawn this row.
+    drawn: Vec<([Vec3; 3], u32)>,
+}
+
+/// Hemicube form factors over a patch set, with the scene's specular triangles as occluders.
+pub struct HemicubeFormFactors<'a> {
+    patches: &'a PatchSet,
+    occluders: Vec<[Vec3; 3]>,
+    cube: Hemicube,
+}
+
+impl<'a> HemicubeFormFactors<'a> {
+    pub fn new(scene: &Scene, patches: &'a PatchSet, resolution: usize) -> Self {
+        let occluders = patches
+            .specular_triangles
+            .iter()
+            .map(|&t| {
+                let t = &scene.triangles[t as usize];
+                [t.v0, t.v1, t.v2]
+            })
+            .collect();
+        HemicubeFormFactors {
+            patches,
+            occluders,
+            cube: Hemicube::new(resolution),
+        }
+    }
+
+    pub fn hemicube(&self) -> &Hemicube {
+        &self.cube
+    }
+}
+
+impl FormFactors for HemicubeFormFactors<'_> {
+    type Scratch = HemicubeScratch;
+
+    fn scratch(&self) -> HemicubeScratch {
+        let cells = self.cube.cell_count();
+        HemicubeScratch {
+            inv_depth: vec![0.0; cells],
+            item: vec![EMPTY; cells],
+            drawn: Vec::with_capacity(self.patches.len() + self.occluders.len()),
+        }
+    }
+
+    fn row(&self, i: usize, scratch: &mut HemicubeScratch, row: &mut [f32]) {
+        let shooter = &self.patches.patches[i];
+        let frame = Frame::from_normal(shooter.normal);
+        let eye = shooter.centroid;
+        // Geometry closer than this along a face's axis is clipped (relative to the shooter).
+        let near = 1e-3 * shooter.area.sqrt();
+        let local = |p: Vec3| frame.to_local(p - eye);
+
+        // Everything in front of the shooter's plane, in shooter-local coordinates.
+        scratch.drawn.clear();
+        let mut push = |corners: [Vec3; 3], id: u32| {
+            let l = corners.map(local);
+            let extent = l[0].abs().max(l[1].abs()).max(l[2].abs()).max_element();
+            if l[0].z.max(l[1].z).max(l[2].z) > 1e-6 * extent {
+                scratch.drawn.push((l, id));
+            }
+        };
+        for (j, p) in self.patches.patches.iter().enumerate() {
+            if j == i {
+                continue;
+            }
+            if p.normal.dot(eye - p.centroid) > 0.0 {
+                push(p.corners, j as u32);
+            } else if !p.has_twin {
+                push(p.corners, OCCLUDER);
+            }
+        }
+        for &o in &self.occluders {
+            push(o, OCCLUDER);
+        }
+
+        scratch.inv_depth.fill(0.0);
+        scratch.item.fill(EMPTY);
+        let n = self.cube.resolution;
+        let mut offset = 0;
+        for face in FACES {
+            let rows = Hemicube::rows(face, n);
+            let cells = n * rows;
+            let mut target = FaceTarget {
+                width: n,
+                rows,
+                cell: 2.0 / n as f32,
+                b_min: face.b_min(),
+                near,
+                inv_depth: &mut scratch.inv_depth[offset..offset + cells],
+                item: &mut scratch.item[offset..offset + cells],
+            };
+            for (l, id) in &scratch.drawn {
+                target.draw(l.map(|v| face.to_face(v)), *id);
+            }
+            offset += cells;
+        }
+
+        row.fill(0.0);
+        for (&id, &df) in scratch.item.iter().zip(&self.cube.delta) {
+            if (id as usize) < row.len() {
+                row[id as usize] += df;
+            }
+        }
+    }
+}
+
+/// One hemicube face being drawn: its view volume and its depth and item buffers.
+struct FaceTarget<'b> {
+    width: usize,
+    rows: usize,
+    /// Cell edge on the face plane (2/N).
+    cell: f32,
+    b_min: f32,
+    near: f32,
+    inv_depth: &'b mut [f32],
+    item: &'b mut [u32],
+}
+
+impl FaceTarget<'_> {
+    /// Signed distance of view-space point v = (a, b, depth) to clip plane `k` of the face's
+    /// view volume (near, a ≤ d, −a ≤ d, b ≤ d, b ≥ b_min·d): inside where ≥ 0.
+    fn plane(&self, k: usize, v: Vec3) -> f32 {
+        match k {
+            0 => v.z - self.near,
+            1 => v.z - v.x,
+            2 => v.z + v.x,
+            3 => v.z - v.y,
+            _ => v.y - self.b_min * v.z,
+        }
+    }
+
+    /// Bit k set when `v` is outside plane k.
+    fn outcode(&self, v: Vec3) -> u8 {
+        (0..5).fold(0, |code, k| code | (((self.plane(k, v) < 0.0) as u8) << k))
+    }
+
+    /// Clips the view-space triangle to the face's view volume and rasterises it.
+    fn draw(&mut self, tri: [Vec3; 3], id: u32) {
+        let codes = tri.map(|v| self.outcode(v));
+        if codes[0] & codes[1] & codes[2] != 0 {
+            return;
+        }
+        let any_out = codes[0] | codes[1] | codes[2];
+        let mut poly = [Vec3::ZERO; 9];
+        poly[..3].copy_from_slice(&tri);
+        let mut count = 3;
+        for k in 0..5 {
+            if any_out & (1 << k) == 0 {
+                continue;
+            }
+            let mut out = [Vec3::ZERO; 9];
+            let mut m = 0;
+            for e in 0..count {
+                let (a, b) = (poly[e], poly[(e + 1) % count]);
+                let (da, db) = (self.plane(k, a), self.plane(k, b));
+                if da >= 0.0 {
+                    out[m] = a;
+                    m += 1;
+                }
+                if (da >= 0.0) != (db >= 0.0) {
+                    out[m] = a + (b - a) * (da / (da - db));
+                    m += 1;
+                }
+            }
+            poly = out;
+            count = m;
+            if count < 3 {
+                return;
+            }
+        }
+        // Perspective divide to cell coordinates; 1/depth is linear in screen space.
+        let (cell, b_min) = (self.cell, self.b_min);
+        let screen = |v: Vec3| {
+            let w = 1.0 / v.z;
+            Vec3::new((v.x * w + 1.0) / cell, (v.y * w - b_min) / cell, w)
+        };
+        let s0 = screen(poly[0]);
+        let mut prev = screen(poly[1]);
+        for &v in &poly[2..count] {
+            let next = screen(v);
+            self.raster(s0, prev, next, id);
+            prev = next;
+        }
+    }
+
+    /// Scan-converts a screen-space triangle (x, y in cells, z = 1/depth) at cell centres,
+    /// keeping the nearest surface per cell.
+    fn raster(&mut self, p0: Vec3, p1: Vec3, p2: Vec3, id: u32) {
+        let area = (p1.x - p0.x) * (p2.y - p0.y) - (p1.y - p0.y) * (p2.x - p0.x);
+        if area.abs() < 1e-12 {
+            return;
+        }
+        let (p1, p2, area) = if area < 0.0 {
+            (p2, p1, -area)
+        } else {
+            (p1, p2, area)
+        };
+        let min_x = p0.x.min(p1.x).min(p2.x);
+        let max_x = p0.x.max(p1.x).max(p2.x);
+        let min_y = p0.y.min(p1.y).min(p2.y);
+        let max_y = p0.y.max(p1.y).max(p2.y);
+        let c0 = ((min_x - 0.5).ceil().max(0.0)) as usize;
+        let c1 = ((max_x - 0.5).floor()).min(self.width as f32 - 1.0);
+        let r0 = ((min_y - 0.5).ceil().max(0.0)) as usize;
+        let r1 = ((max_y - 0.5).floor()).min(self.rows as f32 - 1.0);
+        if c1 < c0 as f32 || r1 < r0 as f32 {
+            return;
+        }
+        let (c1, r1) = (c1 as usize, r1 as usize);
+        let inv_area = 1.0 / area;
+        // Edge functions w_k (opposite vertex k), each linear in x and y.
+        let edge = |a: Vec3, b: Vec3| (a.y - b.y, b.x - a.x, a.x * b.y - a.y * b.x);
+        let e = [edge(p1, p2), edge(p2, p0), edge(p0, p1)];
+        let z = [p0.z, p1.z, p2.z];
+        for r in r0..=r1 {
+            let y = r as f32 + 0.5;
+            let x = c0 as f32 + 0.5;
+            let mut w = e.map(|(ea, eb, ec)| ea * x + eb * y + ec);
+            let base = r * self.width;
+            for c in c0..=c1 {
+                if w[0] >= 0.0 && w[1] >= 0.0 && w[2] >= 0.0 {
+                    let d = (w[0] * z[0] + w[1] * z[1] + w[2] * z[2]) * inv_area;
+                    let k = base + c;
+                    if d > self.inv_depth[k] {
+                        self.inv_depth[k] = d;
+                        self.item[k] = id;
+                    }
+                }
+                for (wk, ek) in w.iter_mut().zip(&e) {
+                    *wk += ek.0;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn delta_form_factors_sum_to_one_and_match_the_textbook() {
+        let n = 64;
+        let cube = Hemicube::new(n);
+        assert!(
+            (cube.delta_sum() - 1.0).abs() < 1e-5,
+            "{}",
+            cube.delta_sum()
+        );
+        let h = 2.0 / n as f64;
+        // Top face centre-ish cell and a side cell against the small-cell formulas.
+        let (c, r) = (40, 20);
+        let (x, y) = (-1.0 + (c as f64 + 0.5) * h, -1.0 + (r as f64 + 0.5) * h);
+        let top = h * h / (std::f64::consts::PI * (x * x + y * y + 1.0).powi(2));
+        let got = cube.delta[r * n + c] as f64;
+        assert!((got - top).abs() < 1e-3 * top, "{got} vs {top}");
+        let (c, r) = (10, 5);
+        let (yy, zz) = (-1.0 + (c as f64 + 0.5) * h, (r as f64 + 0.5) * h);
+        let side = zz * h * h / (std::f64::consts::PI * (yy * yy + zz * zz + 1.0).powi(2));
+        let got = cube.delta[n * n + r * n + c] as f64;
+        assert!((got - side).abs() < 1e-2 * side, "{got} vs {side}");
+    }
+}

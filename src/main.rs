@@ -1,6 +1,7 @@
 //! The `kiln` command line: parses arguments, runs the pipeline, prints errors on one line.
 
 use clap::{Parser, Subcommand};
+use kiln::pipeline::{self, BakeOptions, Method, PhotonIndirect, Progress, Quality};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -31,6 +32,42 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Bake light maps (EXR, PNG preview, a light-mapped .glb and report.json).
+    Bake(BakeArgs),
+}
+
+/// Default scene of `kiln bake`.
+const DEFAULT_SCENE: &str = "scenes/cornell-box.gltf";
+
+#[derive(clap::Args)]
+struct BakeArgs {
+    /// glTF scene (.gltf or .glb).
+    #[arg(default_value = DEFAULT_SCENE)]
+    scene: PathBuf,
+    /// Output folder [default: baked/<scene name>/].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Global-illumination method.
+    #[arg(long, value_enum, default_value_t = Method::Photon)]
+    method: Method,
+    /// Photons to emit [default: from --quality].
+    #[arg(long)]
+    photons: Option<u64>,
+    /// Light-map texel density in texels per metre.
+    #[arg(long, default_value_t = kiln::lightmap::DEFAULT_TEXELS_PER_UNIT)]
+    texels_per_unit: f32,
+    /// Largest atlas page in texels; more pages are used beyond it.
+    #[arg(long, default_value_t = 4096)]
+    max_atlas: u32,
+    /// Random seed: the same seed gives bit-identical output whatever --threads is.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Effort preset (photons, gather rays, shadow samples, texel samples).
+    #[arg(long, value_enum, default_value_t = Quality::Default)]
+    quality: Quality,
+    /// Indirect light: final gathering, or the photon density estimate (fast preview).
+    #[arg(long, value_enum, default_value_t = PhotonIndirect::Gather)]
+    indirect: PhotonIndirect,
 }
 
 fn main() -> ExitCode {
@@ -61,6 +98,29 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 println!("{}", serde_json::to_string_pretty(&summary)?);
             } else if !cli.quiet {
                 print!("{summary}");
+            }
+        }
+        Command::Bake(args) => {
+            let opts = BakeOptions {
+                out: args.out,
+                method: args.method,
+                quality: args.quality,
+                photons: args.photons,
+                texels_per_unit: args.texels_per_unit,
+                max_atlas: args.max_atlas,
+                seed: args.seed,
+                indirect: args.indirect,
+                ..BakeOptions::new(args.scene)
+            };
+            let mut progress = Progress::new(cli.quiet);
+            let baked = pipeline::run_bake(&opts, &mut progress)?;
+            if !cli.quiet {
+                eprintln!(
+                    "baked {} in {:.2} s -> {}",
+                    opts.scene.display(),
+                    baked.report["seconds"].as_f64().unwrap_or(0.0),
+                    baked.out.display()
+                );
             }
         }
     }

@@ -47,6 +47,19 @@ impl Triangle {
         }
     }
 
+    /// Barycentrics (b1, b2) — the weights of v1 and v2 — of the point of the triangle's plane
+    /// nearest to `p`; (0, 0) for a degenerate triangle.
+    pub fn barycentrics(&self, p: Vec3) -> (f32, f32) {
+        let (e1, e2, d) = (self.v1 - self.v0, self.v2 - self.v0, p - self.v0);
+        let (d11, d12, d22) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+        let (d1, d2) = (d.dot(e1), d.dot(e2));
+        let det = d11 * d22 - d12 * d12;
+        if det <= 0.0 {
+            return (0.0, 0.0);
+        }
+        ((d22 * d1 - d12 * d2) / det, (d11 * d2 - d12 * d1) / det)
+    }
+
     /// Uniform area sample from u in [0,1)^2, returning barycentrics (b1, b2).
     ///
     /// The low-distortion square-to-triangle map of Heitz (2019), as in pbrt-v4's

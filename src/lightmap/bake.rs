@@ -154,9 +154,8 @@ pub fn bake(
 ) -> (Lightmap, BakeStats) {
     let n = layout.texel_count();
     let covered: Vec<bool> = (0..n).map(|i| layout.is_covered(i)).collect();
-    let stream = |texel: usize, k: u64| {
-        Rng::new(settings.seed, Domain::Texel, (texel as u64) << 8 | k)
-    };
+    let stream =
+        |texel: usize, k: u64| Rng::new(settings.seed, Domain::Texel, (texel as u64) << 8 | k);
 
     let cached = estimator.cache_smooth();
     // Direct and sharp indirect light at every sample, and the smooth part where it is cheap.

@@ -23,7 +23,9 @@
 //! row-major from the top.
 
 pub mod atlas;
+pub mod bake;
 pub mod dilate;
+pub mod lookup;
 pub mod texels;
 
 pub use atlas::{

@@ -93,6 +93,16 @@ impl PrecomputedIrradiance {
     }
 }
 
+/// A final-gather estimate.
+#[derive(Clone, Copy, Debug)]
+pub struct Gathered {
+    /// Indirect irradiance in W/m².
+    pub irradiance: Rgb,
+    /// Harmonic mean of the distances (m) to the surfaces the gather rays hit first: the
+    /// scale over which the estimate may be interpolated (Ward's irradiance cache).
+    pub harmonic_mean_distance: f32,
+}
+
 impl PhotonMaps {
     /// Precomputes the irradiance at every `every`-th global photon (Christensen uses every
     /// 4th) with the global estimate settings, for [`PhotonMaps::gather_indirect`].
@@ -130,32 +140,42 @@ impl PhotonMaps {
         ns: Vec3,
         rays: u32,
         rng: &mut Rng,
-    ) -> Rgb {
-        if rays == 0 {
-            return Rgb::BLACK;
-        }
+    ) -> Gathered {
         let frame = Frame::from_normal(ns);
         let shift = rng.next_vec2();
         let mut sum = Rgb::BLACK;
+        let mut inverse_distances = 0.0f32;
         for i in 0..rays {
             let wi = frame.to_world(sampling::cosine_hemisphere(sampling::r2(i, shift)));
             if wi.dot(ng) <= 0.0 {
                 continue;
             }
-            sum += self.gather_radiance(scene, at.spawn_ray(ng, wi), rng);
+            let (radiance, distance) = self.gather_radiance(scene, at.spawn_ray(ng, wi), rng);
+            sum += radiance;
+            inverse_distances += 1.0 / distance.max(1e-6);
         }
-        sum * (PI / rays as f32)
+        Gathered {
+            irradiance: sum * (PI / rays.max(1) as f32),
+            harmonic_mean_distance: if inverse_distances > 0.0 {
+                rays as f32 / inverse_distances
+            } else {
+                f32::INFINITY
+            },
+        }
     }
 
     /// Radiance (W/(m²·sr)) arriving along `ray` from the first diffuse surface it reaches,
-    /// through specular surfaces.
-    fn gather_radiance(&self, scene: &Scene, mut ray: Ray, rng: &mut Rng) -> Rgb {
+    /// through specular surfaces, and the distance to the first surface it hit (infinite when
+    /// it left the scene).
+    fn gather_radiance(&self, scene: &Scene, mut ray: Ray, rng: &mut Rng) -> (Rgb, f32) {
         let mut throughput = Rgb::WHITE;
         let mut radiance = Rgb::BLACK;
+        let mut first_distance = f32::INFINITY;
         for _ in 0..self.max_depth {
             let Some(hit) = scene.intersect(&ray, f32::INFINITY) else {
                 break;
             };
+            first_distance = first_distance.min(hit.t);
             let wo = -ray.dir;
             let ng = hit.geometric_normal;
             let front = wo.dot(ng) > 0.0;
@@ -189,7 +209,7 @@ impl PhotonMaps {
             throughput *= sample.weight * specular;
             ray = Ray::new(hit.position.spawn_origin(ng, sample.wi), sample.wi);
         }
-        radiance
+        (radiance, first_distance)
     }
 
     /// Caustic irradiance (L S+ D) in W/m² at `p` on the side of `n`, from the caustic map.

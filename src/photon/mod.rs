@@ -33,7 +33,7 @@ mod trace;
 
 pub mod fixtures;
 
-pub use gather::PrecomputedIrradiance;
+pub use gather::{Gathered, PrecomputedIrradiance};
 pub use map::{EstimateSettings, Kernel, PhotonMap, PhotonPaths};
 pub use storage::{OctUnit, PackedRgb, Photon, CAUSTIC, DIRECT};
 pub use trace::{trace_photons, PhotonSettings};

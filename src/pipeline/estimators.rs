@@ -6,7 +6,7 @@ use crate::lightmap::bake::{IrradianceEstimator, SmoothIndirect};
 use crate::lightmap::TexelSample;
 use crate::math::{Rgb, Rng};
 use crate::photon::{PhotonMaps, PhotonPaths};
-use crate::radiosity::RadiositySolution;
+use crate::radiosity::{Irradiance, RadiositySolution};
 use crate::scene::Scene;
 use glam::Vec3;
 
@@ -21,7 +21,7 @@ pub fn sample_position(s: &TexelSample) -> SurfacePosition {
 }
 
 /// How the photon method estimates the indirect light at a texel.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum PhotonIndirect {
     /// Final gathering over the global map, through the irradiance cache.
@@ -97,12 +97,24 @@ impl IrradianceEstimator for PhotonEstimator<'_> {
 
 /// Radiosity: the solution interpolated at each texel sample.
 pub struct RadiosityEstimator<'a> {
+    pub scene: &'a Scene,
     pub solution: &'a RadiositySolution,
+}
+
+impl RadiosityEstimator<'_> {
+    /// The interpolated solution at a texel sample (zero on surfaces outside radiosity's
+    /// model: mirrors and glass have no patches).
+    fn at(&self, s: &TexelSample) -> Irradiance {
+        let (b1, b2) = self.scene.triangles[s.triangle as usize].barycentrics(s.position);
+        self.solution
+            .irradiance_at(s.triangle, b1, b2)
+            .unwrap_or_default()
+    }
 }
 
 impl IrradianceEstimator for RadiosityEstimator<'_> {
     fn direct(&self, s: &TexelSample, _rng: &mut Rng) -> Rgb {
-        self.solution.irradiance_at_point(s.triangle, s.position).0
+        self.at(s).direct
     }
 
     fn sharp_indirect(&self, _s: &TexelSample, _rng: &mut Rng) -> Rgb {
@@ -111,7 +123,7 @@ impl IrradianceEstimator for RadiosityEstimator<'_> {
 
     fn smooth_indirect(&self, s: &TexelSample, _rng: &mut Rng) -> SmoothIndirect {
         SmoothIndirect {
-            irradiance: self.solution.irradiance_at_point(s.triangle, s.position).1,
+            irradiance: self.at(s).indirect,
             validity: f32::INFINITY,
         }
     }

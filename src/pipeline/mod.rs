@@ -129,7 +129,10 @@ pub struct Baked {
 /// Runs `kiln bake`.
 pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
     let q = opts.quality.settings();
-    let out = opts.out.clone().unwrap_or_else(|| default_out_dir(&opts.scene));
+    let out = opts
+        .out
+        .clone()
+        .unwrap_or_else(|| default_out_dir(&opts.scene));
 
     let stage = progress.stage("load", 0);
     let scene = crate::scene::load(&opts.scene)?;
@@ -230,7 +233,7 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
 
     if matches!(opts.method, Method::Radiosity | Method::Both) {
         let (lightmap, stats, radiosity_report) =
-            radiosity_lightmap(&scene, &layout, &bake_settings, progress);
+            radiosity_lightmap(&scene, &layout, &bake_settings, progress)?;
         report["radiosity"] = radiosity_report;
         report["radiosity"]["bake"] = json!(stats);
         maps_written.push(("radiosity", lightmap));
@@ -251,7 +254,8 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
         &glb_path,
     )
     .map_err(|e| Error::output(&glb_path, e))?;
-    report["glb"] = json!({ "lightmap_intensity": glb.lightmap_intensity, "bytes": glb.byte_length });
+    report["glb"] =
+        json!({ "lightmap_intensity": glb.lightmap_intensity, "bytes": glb.byte_length });
     progress.finish(stage);
     report["stages"] = json!(progress.timings);
     report["seconds"] = json!(progress.timings.iter().map(|t| t.seconds).sum::<f64>());
@@ -268,25 +272,29 @@ fn radiosity_lightmap(
     layout: &crate::lightmap::TexelLayout,
     bake_settings: &BakeSettings,
     progress: &mut Progress,
-) -> (Lightmap, BakeStats, serde_json::Value) {
+) -> Result<(Lightmap, BakeStats, serde_json::Value)> {
     let settings = crate::radiosity::RadiositySettings {
         seed: bake_settings.seed,
         ..crate::radiosity::RadiositySettings::default()
     };
     let stage = progress.stage("radiosity", 0);
-    let solution = crate::radiosity::solve(scene, &settings, &|_| {});
+    let solution = crate::radiosity::solve(scene, &settings, &|_| {})
+        .map_err(|e| Error::input(&scene.source, format!("radiosity: {e}")))?;
     progress.finish(stage);
     let stage = progress.stage("rad. map", layout.covered_count() as u64);
     let counter = stage.counter();
     let (lightmap, stats) = bake(
         layout,
-        &RadiosityEstimator { solution: &solution },
+        &RadiosityEstimator {
+            scene,
+            solution: &solution,
+        },
         bake_settings,
         &counter,
     );
     drop(counter);
     progress.finish(stage);
-    (lightmap, stats, json!(solution.stats))
+    Ok((lightmap, stats, json!(solution.stats)))
 }
 
 /// One page of one component as an image.
@@ -306,7 +314,11 @@ fn write_lightmaps(dir: &OutputDir, method: &str, map: &Lightmap, padding: u32) 
     let folder = dir.join(method);
     std::fs::create_dir_all(&folder).map_err(|e| Error::output(&folder, e))?;
     for page in 0..map.pages {
-        let suffix = if page == 0 { String::new() } else { format!("-{page}") };
+        let suffix = if page == 0 {
+            String::new()
+        } else {
+            format!("-{page}")
+        };
         for c in Component::ALL {
             let img = page_image(map, c, page, padding);
             let path = folder.join(format!("{}{suffix}.exr", c.name()));

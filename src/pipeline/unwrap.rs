@@ -44,7 +44,14 @@ pub fn unwrap(scene: &Scene, settings: &AtlasSettings) -> crate::error::Result<S
     }
     let flat: Vec<Vec<u32>> = prims
         .iter()
-        .map(|&p| scene.primitives[p as usize].indices.iter().flatten().copied().collect())
+        .map(|&p| {
+            scene.primitives[p as usize]
+                .indices
+                .iter()
+                .flatten()
+                .copied()
+                .collect()
+        })
         .collect();
     // A primitive drawn once is unwrapped in world space (exact texel density whatever its
     // transform); one drawn several times is unwrapped once, scaled per instance.
@@ -88,7 +95,10 @@ pub fn unwrap(scene: &Scene, settings: &AtlasSettings) -> crate::error::Result<S
         .map_err(|e| crate::error::Error::input(&scene.source, format!("light-map atlas: {e}")))?;
     Ok(SceneAtlas {
         atlas,
-        instances_of_mesh: prims.iter().map(|&p| instances_of[p as usize].clone()).collect(),
+        instances_of_mesh: prims
+            .iter()
+            .map(|&p| instances_of[p as usize].clone())
+            .collect(),
         primitive_of_mesh: prims,
     })
 }
@@ -101,8 +111,11 @@ impl SceneAtlas {
             let prim = &scene.primitives[p as usize];
             for (j, &i) in self.instances_of_mesh[m].iter().enumerate() {
                 let inst = &scene.instances[i as usize];
-                let positions: Vec<Vec3> =
-                    prim.positions.iter().map(|&v| inst.transform.transform_point3(v)).collect();
+                let positions: Vec<Vec3> = prim
+                    .positions
+                    .iter()
+                    .map(|&v| inst.transform.transform_point3(v))
+                    .collect();
                 let normals: Vec<Vec3> = if prim.normals.is_empty() {
                     vertex_normals(&positions, &prim.indices)
                 } else {
@@ -111,7 +124,9 @@ impl SceneAtlas {
                         .map(|&n| (inst.normal_matrix * n).normalize_or_zero())
                         .collect()
                 };
-                let ids = (0..prim.indices.len() as u32).map(|t| inst.first_triangle + t).collect();
+                let ids = (0..prim.indices.len() as u32)
+                    .map(|t| inst.first_triangle + t)
+                    .collect();
                 geometry.push((m, j, positions, normals, ids));
             }
         }
@@ -172,7 +187,11 @@ impl SceneAtlas {
                     mesh: prim.mesh,
                     primitive: prim.primitive,
                     xref: mesh.xref.clone(),
-                    uv1: mesh.instances[j].uv.iter().map(|uv| uv.to_array()).collect(),
+                    uv1: mesh.instances[j]
+                        .uv
+                        .iter()
+                        .map(|uv| uv.to_array())
+                        .collect(),
                     indices: mesh.indices.clone(),
                 });
             }
@@ -185,7 +204,11 @@ impl SceneAtlas {
 fn vertex_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
     let mut n = vec![Vec3::ZERO; positions.len()];
     for &[a, b, c] in triangles {
-        let (pa, pb, pc) = (positions[a as usize], positions[b as usize], positions[c as usize]);
+        let (pa, pb, pc) = (
+            positions[a as usize],
+            positions[b as usize],
+            positions[c as usize],
+        );
         let face = (pb - pa).cross(pc - pa);
         for v in [a, b, c] {
             n[v as usize] += face;

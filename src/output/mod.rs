@@ -1,1 +1,97 @@
-//! (under construction)
+//! Writing the files users open: light maps as OpenEXR, tone-mapped PNG previews, false-colour
+//! difference images, the light-mapped glTF (.glb), `report.json`, and the folder that holds
+//! them.
+//!
+//! ## Data flow
+//! The bake hands this module plain data: an [`RgbaImage`] of irradiance E (W/m², linear RGB,
+//! not multiplied by albedo; alpha = 1 where a chart covers the texel; row 0 at the top, which
+//! is where glTF's v = 0 lies).
+//! Nothing here depends on another kiln module.
+//!
+//! A run writes into an [`OutputDir`], a hidden temporary sibling of the final folder:
+//! - `lightmap.exr` by [`write_exr`]: the exact f32 values, ZIP-compressed; [`read_exr`] reads
+//!   them back for `compare` and `render`;
+//! - `lightmap.png` by [`write_png_preview`]: exposure, the ACES filmic curve (Narkowicz), the
+//!   sRGB OETF; uncovered texels as a checker;
+//! - difference images by [`false_colour_relative_difference`] and [`encode_png_srgb8`], with
+//!   [`DifferenceStats`];
+//! - `report.json` by [`write_report`];
+//!
+//! and [`OutputDir::commit`] renames the folder into place, so a failed run leaves the previous
+//! output as it was.
+
+mod difference;
+mod dir;
+mod exr;
+mod image;
+mod png;
+mod report;
+
+use std::path::PathBuf;
+
+pub use self::exr::{read_exr, write_exr};
+pub use self::image::RgbaImage;
+pub use self::png::{
+    aces_filmic, auto_exposure, encode_png_srgb8, srgb_oetf, tone_map_srgb8, write_png_preview,
+};
+pub use difference::{
+    false_colour, false_colour_relative_difference, symmetric_relative_difference, DifferenceStats,
+    RelativeDifference, FALSE_COLOUR_FULL_SCALE, ZERO_FRACTION,
+};
+pub use dir::OutputDir;
+pub use report::write_report;
+
+/// Why an output file could not be written or an input file read.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// A file or folder operation failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file or folder.
+        path: PathBuf,
+        /// What the OS said.
+        source: std::io::Error,
+    },
+    /// An OpenEXR file could not be written or read.
+    #[error("{path}: OpenEXR: {source}")]
+    Exr {
+        /// The file.
+        path: PathBuf,
+        /// What the `exr` crate said.
+        source: ::exr::error::Error,
+    },
+    /// A PNG could not be encoded.
+    #[error("{path}: PNG: {source}")]
+    Png {
+        /// The file being written.
+        path: PathBuf,
+        /// What the `image` crate said.
+        source: ::image::ImageError,
+    },
+    /// JSON could not be parsed or written.
+    #[error("{path}: JSON: {source}")]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// What `serde_json` said.
+        source: serde_json::Error,
+    },
+    /// An image's pixel count is not width × height.
+    #[error("image is {width}×{height} but has {len} pixels")]
+    ImageSize {
+        /// Width in texels.
+        width: u32,
+        /// Height in texels.
+        height: u32,
+        /// Number of pixels held.
+        len: usize,
+    },
+    /// Two images compared have different sizes.
+    #[error("images differ in size: {}×{} and {}×{}", a.0, a.1, b.0, b.1)]
+    SizeMismatch {
+        /// Width and height of the first.
+        a: (u32, u32),
+        /// Width and height of the second.
+        b: (u32, u32),
+    },
+}

@@ -5,8 +5,9 @@
 //! ## Data flow
 //! The bake hands this module plain data: an [`RgbaImage`] of irradiance E (W/m², linear RGB,
 //! not multiplied by albedo; alpha = 1 where a chart covers the texel; row 0 at the top, which
-//! is where glTF's v = 0 lies).
-//! Nothing here depends on another kiln module.
+//! is where glTF's v = 0 lies) and, per light-mapped primitive, a [`LightmappedPrimitive`]
+//! (the atlas unwrap's vertex cross-reference, light-map UVs and triangles). Nothing here
+//! depends on another kiln module.
 //!
 //! A run writes into an [`OutputDir`], a hidden temporary sibling of the final folder:
 //! - `lightmap.exr` by [`write_exr`]: the exact f32 values, ZIP-compressed; [`read_exr`] reads
@@ -15,17 +16,24 @@
 //!   sRGB OETF; uncovered texels as a checker;
 //! - difference images by [`false_colour_relative_difference`] and [`encode_png_srgb8`], with
 //!   [`DifferenceStats`];
+//! - `<scene>.glb` by [`write_lightmapped_glb`]: the source scene with TEXCOORD_1, the light map
+//!   embedded as an 8-bit sRGB PNG scaled by the `MOZ_lightmap` intensity k (the 99.9th
+//!   percentile of the covered texels' brightest channel: PNG value 1 stands for k W/m²; see
+//!   [`glb`] for the details);
 //! - `report.json` by [`write_report`];
 //!
 //! and [`OutputDir::commit`] renames the folder into place, so a failed run leaves the previous
 //! output as it was.
 
+mod accessor;
 mod difference;
 mod dir;
 mod exr;
+pub mod glb;
 mod image;
 mod png;
 mod report;
+mod source;
 
 use std::path::PathBuf;
 
@@ -39,6 +47,7 @@ pub use difference::{
     RelativeDifference, FALSE_COLOUR_FULL_SCALE, ZERO_FRACTION,
 };
 pub use dir::OutputDir;
+pub use glb::{write_lightmapped_glb, LightmappedGlb, LightmappedPrimitive};
 pub use report::write_report;
 
 /// Why an output file could not be written or an input file read.
@@ -75,6 +84,36 @@ pub enum OutputError {
         path: PathBuf,
         /// What `serde_json` said.
         source: serde_json::Error,
+    },
+    /// The source glTF is not valid glTF 2.0, as the `gltf` crate checks it.
+    #[error("{path}: invalid glTF: {source}")]
+    Gltf {
+        /// The source file.
+        path: PathBuf,
+        /// What the `gltf` crate said.
+        source: gltf::Error,
+    },
+    /// The source glTF is valid but cannot be rewritten as it is.
+    #[error("{path}: {what}")]
+    InvalidGltf {
+        /// The source file.
+        path: PathBuf,
+        /// What is wrong.
+        what: String,
+    },
+    /// A [`LightmappedPrimitive`] does not fit the source glTF.
+    #[error("{path}: light-mapped node {node}, mesh {mesh}, primitive {primitive}: {what}")]
+    InvalidPrimitive {
+        /// The source file.
+        path: PathBuf,
+        /// The entry's node index.
+        node: usize,
+        /// The entry's mesh index.
+        mesh: usize,
+        /// The entry's primitive index.
+        primitive: usize,
+        /// What is wrong.
+        what: String,
     },
     /// An image's pixel count is not width × height.
     #[error("image is {width}×{height} but has {len} pixels")]

@@ -1,0 +1,950 @@
+//! Integration tests of `kiln::output` through its public API: EXR round trip, tone map,
+//! false-colour statistics, the atomic output folder, and the light-mapped glb (parsed back with
+//! the `gltf` crate and, where installed, checked by the Khronos glTF Validator).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use kiln::output::{
+    aces_filmic, encode_png_srgb8, false_colour, false_colour_relative_difference, read_exr,
+    srgb_oetf, symmetric_relative_difference, tone_map_srgb8, write_exr, write_lightmapped_glb,
+    write_png_preview, write_report, LightmappedPrimitive, OutputDir, OutputError, RgbaImage,
+};
+use serde_json::{json, Value};
+
+/// A fresh, empty scratch folder for one test.
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("output-tests")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Deterministic values in [0, 1) (a 64-bit LCG), for test images.
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f32 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// EXR
+
+#[test]
+fn exr_round_trip_is_bit_exact_and_zip_compressed() {
+    let dir = scratch("exr");
+    let mut rng = Lcg(7);
+    let (width, height) = (37, 21);
+    let mut pixels: Vec<[f32; 4]> = (0..width * height)
+        .map(|_| {
+            [
+                rng.next() * 1000.0,
+                rng.next() * 1e-6,
+                rng.next() - 0.5,
+                (rng.next() > 0.3) as u8 as f32,
+            ]
+        })
+        .collect();
+    pixels[0] = [f32::MIN_POSITIVE, f32::MAX, -0.0, 1.0];
+    pixels[1] = [1e-40, f32::INFINITY, 3.0e38, 0.0];
+    let image = RgbaImage::from_pixels(width, height, pixels).unwrap();
+    let path = dir.join("lightmap.exr");
+    write_exr(&path, &image).unwrap();
+    let back = read_exr(&path).unwrap();
+    assert_eq!((back.width, back.height), (width, height));
+    for (i, (a, b)) in image.pixels.iter().zip(&back.pixels).enumerate() {
+        assert_eq!(a.map(f32::to_bits), b.map(f32::to_bits), "texel {i}");
+    }
+    let meta = exr::meta::MetaData::read_from_file(&path, false).unwrap();
+    assert_eq!(
+        meta.headers[0].compression,
+        exr::compression::Compression::ZIP16
+    );
+}
+
+#[test]
+fn exr_rejects_a_wrong_pixel_count() {
+    let image = RgbaImage {
+        width: 4,
+        height: 4,
+        pixels: vec![[0.0; 4]; 15],
+    };
+    let err = write_exr(&scratch("exr-size").join("x.exr"), &image).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            OutputError::ImageSize {
+                width: 4,
+                height: 4,
+                len: 15
+            }
+        ),
+        "{err}"
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// PNG previews
+
+#[test]
+fn srgb_oetf_endpoints_and_knee() {
+    assert_eq!(srgb_oetf(0.0), 0.0);
+    assert!((srgb_oetf(1.0) - 1.0).abs() < 1e-6);
+    assert!((srgb_oetf(0.003_130_8) - 0.040_45).abs() < 1e-4);
+    assert!((srgb_oetf(0.18) - 0.4614).abs() < 1e-3, "middle grey");
+    assert_eq!(srgb_oetf(-1.0), 0.0);
+    assert_eq!(srgb_oetf(2.0), srgb_oetf(1.0));
+    assert_eq!(srgb_oetf(f32::NAN), 0.0);
+}
+
+#[test]
+fn tone_map_is_monotonic_with_black_and_white_endpoints() {
+    assert_eq!(aces_filmic(0.0), 0.0);
+    assert_eq!(aces_filmic(f32::INFINITY), 1.0);
+    let mut previous = 0.0;
+    for i in 1..=7240 {
+        let y = aces_filmic(i as f32 * 1e-3);
+        assert!(
+            y > previous,
+            "aces_filmic not increasing at {}",
+            i as f32 * 1e-3
+        );
+        previous = y;
+    }
+    assert!(previous > 0.999);
+    assert_eq!(aces_filmic(100.0), 1.0);
+
+    assert_eq!(tone_map_srgb8([0.0; 3], 1.0), [0; 3]);
+    assert_eq!(tone_map_srgb8([1e6; 3], 1.0), [255; 3]);
+    let mut previous = [0_u8; 3];
+    for i in 0..20_000 {
+        let e = i as f32 * 5e-4;
+        let v = tone_map_srgb8([e, 0.5 * e, 2.0 * e], 1.0);
+        assert!(
+            v.iter().zip(&previous).all(|(a, b)| a >= b),
+            "8-bit tone map not monotonic at {e}"
+        );
+        previous = v;
+    }
+    // Exposure scales the input: E at exposure k is E·k at exposure 1.
+    assert_eq!(
+        tone_map_srgb8([3.0, 0.25, 40.0], 0.5),
+        tone_map_srgb8([1.5, 0.125, 20.0], 1.0)
+    );
+}
+
+#[test]
+fn png_preview_tone_maps_covered_texels_and_checks_the_rest() {
+    let dir = scratch("png");
+    let mut image = RgbaImage::new(16, 16);
+    *image.pixel_mut(1, 2) = [0.5, 1.0, 2.0, 1.0];
+    *image.pixel_mut(9, 0) = [0.5, 1.0, 2.0, 1.0];
+    let path = dir.join("preview.png");
+    write_png_preview(&path, &image, 2.0).unwrap();
+    let png = image::open(&path).unwrap().to_rgb8();
+    assert_eq!(png.dimensions(), (16, 16));
+    assert_eq!(png.get_pixel(1, 2).0, tone_map_srgb8([0.5, 1.0, 2.0], 2.0));
+    assert_eq!(png.get_pixel(9, 0).0, tone_map_srgb8([0.5, 1.0, 2.0], 2.0));
+    let checker = |x, y| png.get_pixel(x, y).0;
+    assert_eq!(checker(0, 0), checker(15, 15), "same checker square colour");
+    assert_ne!(
+        checker(0, 0),
+        checker(8, 0),
+        "neighbouring checker squares differ"
+    );
+    assert_eq!(checker(0, 0)[0], checker(0, 0)[1], "grey");
+
+    let plain = dir.join("plain.png");
+    let mut display = RgbaImage::new(2, 1);
+    display.pixels = vec![[1.0, 0.18, 0.0, 1.0], [0.5, 0.5, 0.5, 0.0]];
+    encode_png_srgb8(&plain, &display).unwrap();
+    let back = image::open(&plain).unwrap().to_rgba8();
+    assert_eq!(back.get_pixel(0, 0).0, [255, 118, 0, 255]);
+    assert_eq!(back.get_pixel(1, 0).0[3], 0);
+}
+
+// ---------------------------------------------------------------------------------------------
+// False colour
+
+#[test]
+fn false_colour_scale_endpoints() {
+    assert_eq!(false_colour(0.0), [1.0, 1.0, 1.0]);
+    assert_eq!(false_colour(-0.5), [0.0, 0.0, 1.0]);
+    assert_eq!(false_colour(0.5), [1.0, 0.0, 0.0]);
+    assert_eq!(false_colour(-3.0), [0.0, 0.0, 1.0]);
+    assert_eq!(false_colour(0.25), [1.0, 0.5, 0.5]);
+    assert_eq!(symmetric_relative_difference(0.0, 0.0), 0.0);
+    assert_eq!(symmetric_relative_difference(1.0, 0.0), 2.0);
+}
+
+#[test]
+fn relative_difference_statistics_on_known_inputs() {
+    // 10 texels: 4 where a = 1.1 b, 4 where a = 0.9 b, one uncovered in b, one black in both.
+    let (width, height) = (10, 1);
+    let mut a = RgbaImage::new(width, height);
+    let mut b = RgbaImage::new(width, height);
+    for x in 0..8 {
+        let e = 1.0 + x as f32;
+        let f = if x < 4 { 1.1 } else { 0.9 };
+        *b.pixel_mut(x, 0) = [e, e, e, 1.0];
+        *a.pixel_mut(x, 0) = [f * e, f * e, f * e, 1.0];
+    }
+    *a.pixel_mut(8, 0) = [5.0, 5.0, 5.0, 1.0];
+    *b.pixel_mut(8, 0) = [1.0, 1.0, 1.0, 0.0];
+    *a.pixel_mut(9, 0) = [0.0, 0.0, 0.0, 1.0];
+    *b.pixel_mut(9, 0) = [0.0, 0.0, 0.0, 1.0];
+
+    let diff = false_colour_relative_difference(&a, &b).unwrap();
+    let up = 0.1 / 1.05;
+    let down = -0.1 / 0.95;
+    let stats = diff.stats;
+    assert_eq!((stats.compared_texels, stats.masked_texels), (8, 2));
+    assert!((stats.mean - (up + down) / 2.0).abs() < 1e-6, "{stats:?}");
+    assert!(
+        (stats.rms - ((up * up + down * down) / 2.0_f64).sqrt()).abs() < 1e-6,
+        "{stats:?}"
+    );
+    assert!((stats.max_abs - down.abs()).abs() < 1e-6, "{stats:?}");
+    assert_eq!(diff.image.pixel(8, 0)[3], 0.0, "uncovered in b: masked");
+    assert_eq!(diff.image.pixel(9, 0)[3], 0.0, "black in both: masked");
+    let red = diff.image.pixel(0, 0);
+    assert!(
+        red[0] == 1.0 && red[1] < 1.0 && red[3] == 1.0,
+        "brighter a is red: {red:?}"
+    );
+    let blue = diff.image.pixel(7, 0);
+    assert!(
+        blue[2] == 1.0 && blue[0] < 1.0,
+        "darker a is blue: {blue:?}"
+    );
+
+    let other = RgbaImage::new(3, 3);
+    assert!(matches!(
+        false_colour_relative_difference(&a, &other),
+        Err(OutputError::SizeMismatch { .. })
+    ));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Output folder and report
+
+#[test]
+fn output_dir_commit_replaces_the_old_folder() {
+    let root = scratch("dir-commit");
+    let final_path = root.join("baked").join("cornell-box");
+    std::fs::create_dir_all(&final_path).unwrap();
+    std::fs::write(final_path.join("old.txt"), "old").unwrap();
+
+    let out = OutputDir::create(&final_path).unwrap();
+    assert!(out.path().starts_with(root.join("baked")));
+    assert_ne!(out.path(), final_path);
+    write_report(
+        &out.join("report.json"),
+        &json!({ "texels": 4, "estimator": "photons" }),
+    )
+    .unwrap();
+    assert!(
+        !final_path.join("report.json").exists(),
+        "nothing appears before the commit"
+    );
+    let temporary = out.path().to_owned();
+    assert_eq!(out.commit().unwrap(), final_path);
+
+    assert!(!temporary.exists());
+    assert!(!final_path.join("old.txt").exists());
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(final_path.join("report.json")).unwrap())
+            .unwrap();
+    assert_eq!(report["texels"], 4);
+    let leftovers: Vec<_> = std::fs::read_dir(root.join("baked"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(leftovers, vec![std::ffi::OsString::from("cornell-box")]);
+}
+
+#[test]
+fn output_dir_dropped_without_commit_leaves_the_old_folder() {
+    let root = scratch("dir-drop");
+    let final_path = root.join("scene");
+    std::fs::create_dir_all(&final_path).unwrap();
+    std::fs::write(final_path.join("old.txt"), "old").unwrap();
+    let temporary = {
+        let out = OutputDir::create(&final_path).unwrap();
+        std::fs::write(out.join("half-written.exr"), "partial").unwrap();
+        out.path().to_owned()
+    };
+    assert!(!temporary.exists());
+    assert_eq!(
+        std::fs::read_to_string(final_path.join("old.txt")).unwrap(),
+        "old"
+    );
+    let entries = std::fs::read_dir(&root).unwrap().count();
+    assert_eq!(entries, 1);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Light-mapped glb
+
+/// Standard base64 with padding, for data URIs.
+fn base64(bytes: &[u8]) -> String {
+    const ALPHABET: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::new();
+    for chunk in bytes.chunks(3) {
+        let n = (u32::from(chunk[0]) << 16)
+            | (u32::from(*chunk.get(1).unwrap_or(&0)) << 8)
+            | u32::from(*chunk.get(2).unwrap_or(&0));
+        for k in 0..4 {
+            if k <= chunk.len() {
+                out.push(ALPHABET[(n >> (18 - 6 * k)) as usize & 63] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
+}
+
+/// Builds a buffer of concatenated, 4-aligned blocks and the buffer views over them.
+#[derive(Default)]
+struct BufferBuilder {
+    bytes: Vec<u8>,
+    views: Vec<Value>,
+}
+impl BufferBuilder {
+    /// Appends a block as a view of buffer `buffer`; returns the view's index among `all`.
+    fn view(&mut self, buffer: usize, data: &[u8], target: u32, base: usize) -> usize {
+        while !self.bytes.len().is_multiple_of(4) {
+            self.bytes.push(0);
+        }
+        self.views.push(json!({ "buffer": buffer, "byteOffset": self.bytes.len(), "byteLength": data.len(), "target": target }));
+        self.bytes.extend_from_slice(data);
+        base + self.views.len() - 1
+    }
+}
+
+fn f32_bytes(values: &[f32]) -> Vec<u8> {
+    values.iter().flat_map(|v| v.to_le_bytes()).collect()
+}
+
+/// The test scene's source data, kept for checking the re-gathering.
+struct Fixture {
+    gltf_path: PathBuf,
+    quad_positions: Vec<[f32; 3]>,
+    quad_uv0: Vec<[f32; 2]>,
+    quad_colours: Vec<[u8; 3]>,
+    tetra_positions: Vec<[f32; 3]>,
+    tetra_tangents: Vec<[f32; 4]>,
+    triangle_positions: Vec<[f32; 3]>,
+}
+
+/// Writes `scene.gltf` into `dir`: buffer 0 a data URI (the quad, with u8 VEC3 colours whose
+/// 3-byte elements need padding), buffer 1 an external file (the rest); one texture from an
+/// external PNG on the quad's material.
+///
+/// Nodes: 0 quad (light-mapped), 1 and 2 the indexed tetrahedron mesh (both light-mapped),
+/// 3 the quad again (plain), 4 a triangle without TEXCOORD_0 or material (light-mapped),
+/// 5 a camera, 6 a point light, 7 a plain mesh nobody else draws.
+fn write_fixture(dir: &Path) -> Fixture {
+    let quad_positions = vec![
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ];
+    let quad_normals = [[0.0, 0.0, 1.0f32]; 4];
+    let quad_uv0 = vec![[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]];
+    let quad_colours = vec![[255u8, 0, 0], [0, 255, 0], [0, 0, 255], [128, 128, 128]];
+    let quad_indices: [u16; 6] = [0, 1, 2, 0, 2, 3];
+
+    let tetra_positions = vec![
+        [0.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+    ];
+    let tetra_normals: Vec<[f32; 3]> = tetra_positions
+        .iter()
+        .map(|p: &[f32; 3]| {
+            let c = [p[0] - 0.25, p[1] - 0.25, p[2] - 0.25];
+            let l = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+            [c[0] / l, c[1] / l, c[2] / l]
+        })
+        .collect();
+    let tetra_uv0 = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0f32]];
+    let tetra_tangents = vec![
+        [1.0, 0.0, 0.0, 1.0],
+        [0.0, 1.0, 0.0, 1.0],
+        [0.0, 0.0, 1.0, -1.0],
+        [1.0, 0.0, 0.0, -1.0],
+    ];
+    let tetra_indices: [u32; 12] = [0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3];
+
+    let triangle_positions = vec![[2.0, 0.0, 0.0], [3.0, 0.0, 0.0], [2.0, 1.0, 0.5]];
+    let triangle_normals = [[0.0, -0.447_213_6, 0.894_427_2f32]; 3];
+
+    let flat = |v: &[[f32; 3]]| f32_bytes(&v.concat());
+    let mut b0 = BufferBuilder::default();
+    let v_qpos = b0.view(0, &flat(&quad_positions), 34962, 0);
+    let v_qnor = b0.view(0, &flat(&quad_normals), 34962, 0);
+    let v_quv = b0.view(0, &f32_bytes(&quad_uv0.concat()), 34962, 0);
+    // Colours: 3 bytes per element, strided to 4 as the spec requires.
+    let padded_colours: Vec<u8> = quad_colours
+        .iter()
+        .flat_map(|c| [c[0], c[1], c[2], 0])
+        .collect();
+    let v_qcol = b0.view(0, &padded_colours, 34962, 0);
+    b0.views[v_qcol]["byteStride"] = json!(4);
+    let v_qidx = b0.view(
+        0,
+        &quad_indices
+            .iter()
+            .flat_map(|i| i.to_le_bytes())
+            .collect::<Vec<u8>>(),
+        34963,
+        0,
+    );
+
+    let base = b0.views.len();
+    let mut b1 = BufferBuilder::default();
+    let v_tpos = b1.view(1, &flat(&tetra_positions), 34962, base);
+    let v_tnor = b1.view(1, &flat(&tetra_normals), 34962, base);
+    let v_tuv = b1.view(1, &f32_bytes(&tetra_uv0.concat()), 34962, base);
+    let v_ttan = b1.view(1, &f32_bytes(&tetra_tangents.concat()), 34962, base);
+    let v_tidx = b1.view(
+        1,
+        &tetra_indices
+            .iter()
+            .flat_map(|i| i.to_le_bytes())
+            .collect::<Vec<u8>>(),
+        34963,
+        base,
+    );
+    let v_rpos = b1.view(1, &flat(&triangle_positions), 34962, base);
+    let v_rnor = b1.view(1, &flat(&triangle_normals), 34962, base);
+
+    let bounds = |v: &[[f32; 3]]| {
+        let min: Vec<f32> = (0..3)
+            .map(|c| v.iter().map(|p| p[c]).fold(f32::INFINITY, f32::min))
+            .collect();
+        let max: Vec<f32> = (0..3)
+            .map(|c| v.iter().map(|p| p[c]).fold(f32::NEG_INFINITY, f32::max))
+            .collect();
+        (min, max)
+    };
+    let (qmin, qmax) = bounds(&quad_positions);
+    let (tmin, tmax) = bounds(&tetra_positions);
+    let (rmin, rmax) = bounds(&triangle_positions);
+    let accessors = json!([
+        { "bufferView": v_qpos, "componentType": 5126, "count": 4, "type": "VEC3", "min": qmin, "max": qmax },
+        { "bufferView": v_qnor, "componentType": 5126, "count": 4, "type": "VEC3" },
+        { "bufferView": v_quv, "componentType": 5126, "count": 4, "type": "VEC2" },
+        { "bufferView": v_qcol, "componentType": 5121, "normalized": true, "count": 4, "type": "VEC3" },
+        { "bufferView": v_qidx, "componentType": 5123, "count": 6, "type": "SCALAR" },
+        { "bufferView": v_tpos, "componentType": 5126, "count": 4, "type": "VEC3", "min": tmin, "max": tmax },
+        { "bufferView": v_tnor, "componentType": 5126, "count": 4, "type": "VEC3" },
+        { "bufferView": v_tuv, "componentType": 5126, "count": 4, "type": "VEC2" },
+        { "bufferView": v_ttan, "componentType": 5126, "count": 4, "type": "VEC4" },
+        { "bufferView": v_tidx, "componentType": 5125, "count": 12, "type": "SCALAR" },
+        { "bufferView": v_rpos, "componentType": 5126, "count": 3, "type": "VEC3", "min": rmin, "max": rmax },
+        { "bufferView": v_rnor, "componentType": 5126, "count": 3, "type": "VEC3" },
+    ]);
+    std::fs::write(dir.join("scene.bin"), &b1.bytes).unwrap();
+    let albedo = image::RgbImage::from_fn(2, 2, |x, y| {
+        image::Rgb([200, 100 + 50 * x as u8, 50 * y as u8])
+    });
+    albedo.save(dir.join("albedo texture.png")).unwrap();
+
+    let mut views = b0.views.clone();
+    views.extend(b1.views.iter().cloned());
+    let gltf = json!({
+        "asset": { "version": "2.0", "generator": "kiln test fixture" },
+        "extensionsUsed": ["KHR_lights_punctual"],
+        "extensions": { "KHR_lights_punctual": { "lights": [{ "type": "point", "color": [1, 0.9, 0.8], "intensity": 100 }] } },
+        "scene": 0,
+        "scenes": [{ "nodes": [0, 1, 2, 3, 4, 5, 6, 7] }],
+        "nodes": [
+            { "name": "quad", "mesh": 0 },
+            { "name": "tetra A", "mesh": 1, "translation": [3, 0, 0] },
+            { "name": "tetra B", "mesh": 1, "translation": [-3, 0, 0], "extras": { "keep": "me" } },
+            { "name": "quad plain", "mesh": 0, "translation": [0, 0, -2] },
+            { "name": "triangle", "mesh": 2 },
+            { "name": "camera", "camera": 0, "translation": [0, 0, 5] },
+            { "name": "lamp", "translation": [0, 2, 0], "extensions": { "KHR_lights_punctual": { "light": 0 } } },
+            { "name": "tetra plain", "mesh": 3 },
+        ],
+        "cameras": [{ "type": "perspective", "perspective": { "yfov": 0.8, "znear": 0.1, "aspectRatio": 1.5 } }],
+        "meshes": [
+            { "name": "quad", "primitives": [{
+                "attributes": { "POSITION": 0, "NORMAL": 1, "TEXCOORD_0": 2, "COLOR_0": 3 },
+                "indices": 4, "material": 0 }] },
+            { "name": "tetra", "primitives": [{
+                "attributes": { "POSITION": 5, "NORMAL": 6, "TEXCOORD_0": 7, "TANGENT": 8 },
+                "indices": 9, "material": 1 }] },
+            { "name": "triangle", "primitives": [{ "attributes": { "POSITION": 10, "NORMAL": 11 } }] },
+            { "name": "tetra plain", "primitives": [{
+                "attributes": { "POSITION": 5, "NORMAL": 6 }, "indices": 9 }] },
+        ],
+        "materials": [
+            { "name": "textured", "pbrMetallicRoughness": { "baseColorTexture": { "index": 0 }, "metallicFactor": 0 } },
+            { "name": "red", "pbrMetallicRoughness": { "baseColorFactor": [0.8, 0.1, 0.1, 1], "metallicFactor": 0 } },
+        ],
+        "textures": [{ "source": 0, "sampler": 0 }],
+        "samplers": [{ "magFilter": 9729, "minFilter": 9987 }],
+        "images": [{ "uri": "albedo%20texture.png" }],
+        "accessors": accessors,
+        "bufferViews": views,
+        "buffers": [
+            { "byteLength": b0.bytes.len(), "uri": format!("data:application/octet-stream;base64,{}", base64(&b0.bytes)) },
+            { "byteLength": b1.bytes.len(), "uri": "scene.bin" },
+        ],
+    });
+    let gltf_path = dir.join("scene.gltf");
+    std::fs::write(&gltf_path, serde_json::to_string_pretty(&gltf).unwrap()).unwrap();
+    Fixture {
+        gltf_path,
+        quad_positions,
+        quad_uv0,
+        quad_colours,
+        tetra_positions,
+        tetra_tangents,
+        triangle_positions,
+    }
+}
+
+/// The light-mapping of the fixture: seams duplicate vertices, each node its own UV region.
+fn fixture_primitives() -> Vec<LightmappedPrimitive> {
+    let quad = LightmappedPrimitive {
+        node: 0,
+        mesh: 0,
+        primitive: 0,
+        xref: vec![0, 1, 2, 0, 2, 3],
+        uv1: vec![
+            [0.05, 0.45],
+            [0.45, 0.45],
+            [0.45, 0.05],
+            [0.04, 0.46],
+            [0.46, 0.04],
+            [0.05, 0.05],
+        ],
+        indices: vec![0, 1, 2, 3, 4, 5],
+    };
+    let tetra = |node: usize, u0: f32| {
+        let tris = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
+        let xref: Vec<u32> = tris.iter().flatten().copied().collect();
+        let uv1 = (0..12)
+            .map(|i| {
+                [
+                    u0 + 0.03 * (i % 3) as f32 + 0.1 * (i / 3) as f32,
+                    0.6 + 0.02 * i as f32,
+                ]
+            })
+            .collect();
+        LightmappedPrimitive {
+            node,
+            mesh: 1,
+            primitive: 0,
+            xref,
+            uv1,
+            indices: (0..12).collect(),
+        }
+    };
+    let triangle = LightmappedPrimitive {
+        node: 4,
+        mesh: 2,
+        primitive: 0,
+        xref: vec![0, 1, 2],
+        uv1: vec![[0.6, 0.1], [0.9, 0.1], [0.6, 0.4]],
+        indices: vec![0, 1, 2],
+    };
+    vec![quad, tetra(1, 0.05), tetra(2, 0.5), triangle]
+}
+
+fn fixture_lightmap() -> RgbaImage {
+    let mut lightmap = RgbaImage::new(32, 16);
+    for y in 0..16 {
+        for x in 0..32 {
+            let e = 10.0 * x as f32 + y as f32;
+            *lightmap.pixel_mut(x, y) = [e, 0.5 * e, 0.25 * e, f32::from(x % 8 != 7)];
+        }
+    }
+    lightmap
+}
+
+/// The JSON chunk of a .glb.
+fn glb_json(path: &Path) -> Value {
+    let bytes = std::fs::read(path).unwrap();
+    let glb = gltf::Glb::from_slice(&bytes).unwrap();
+    serde_json::from_slice(&glb.json).unwrap()
+}
+
+/// Runs the Khronos glTF Validator when node and its package are installed; returns its
+/// output, or None (with a note) when it is not installed.
+fn validate(path: &Path) -> Option<(bool, String)> {
+    let tool = Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/validate-gltf");
+    if !tool.join("node_modules/gltf-validator").exists() {
+        eprintln!("note: glTF Validator not installed (npm ci --prefix tools/validate-gltf); skipping validation");
+        return None;
+    }
+    let output = match Command::new("node")
+        .arg(tool.join("validate.mjs"))
+        .arg(path)
+        .output()
+    {
+        Ok(output) => output,
+        Err(e) => {
+            eprintln!("note: cannot run node ({e}); skipping validation");
+            return None;
+        }
+    };
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&output.stdout),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    eprintln!("{text}");
+    Some((output.status.success(), text))
+}
+
+#[test]
+fn lightmapped_glb_regathers_attributes_and_validates() {
+    let dir = scratch("glb");
+    let fixture = write_fixture(&dir);
+    if let Some((ok, text)) = validate(&fixture.gltf_path) {
+        assert!(ok, "the fixture itself is invalid:\n{text}");
+    }
+    let primitives = fixture_primitives();
+    let lightmap = fixture_lightmap();
+    let out = dir.join("scene.glb");
+    let written = write_lightmapped_glb(&fixture.gltf_path, &primitives, &lightmap, &out).unwrap();
+    assert_eq!(
+        written.byte_length as u64,
+        std::fs::metadata(&out).unwrap().len()
+    );
+
+    // 99.9th percentile of the covered texels' brightest channel: the largest covered R is 10·30 + 15.
+    assert_eq!(written.lightmap_intensity, 315.0);
+
+    let (document, buffers, images) = gltf::import(&out).unwrap();
+    let json = glb_json(&out);
+    assert_eq!(json["asset"]["generator"], "kiln");
+    assert_eq!(json["buffers"].as_array().unwrap().len(), 1);
+    assert!(json["buffers"][0].get("uri").is_none());
+    assert!(json["images"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|i| i.get("uri").is_none() && i.get("bufferView").is_some()));
+    assert!(json["extensionsUsed"]
+        .as_array()
+        .unwrap()
+        .contains(&json!("MOZ_lightmap")));
+    assert!(json["extensionsUsed"]
+        .as_array()
+        .unwrap()
+        .contains(&json!("KHR_lights_punctual")));
+    assert_eq!(
+        json["extensions"]["KHR_lights_punctual"]["lights"][0]["intensity"],
+        100
+    );
+    assert_eq!(json["nodes"][2]["extras"]["keep"], "me");
+    assert_eq!(document.cameras().count(), 1);
+    assert_eq!(document.nodes().count(), 8);
+
+    let nodes: Vec<_> = document.nodes().collect();
+    let mesh_of = |n: usize| nodes[n].mesh().unwrap().index();
+    assert_ne!(
+        mesh_of(0),
+        mesh_of(3),
+        "the light-mapped quad has its own mesh"
+    );
+    assert_ne!(
+        mesh_of(1),
+        mesh_of(2),
+        "each tetrahedron instance has its own mesh"
+    );
+    assert_eq!(
+        document.meshes().count(),
+        2 + 4,
+        "quad and plain tetra kept, plus 4 per-node meshes"
+    );
+
+    let lightmapped_material = |n: usize| {
+        let material = nodes[n]
+            .mesh()
+            .unwrap()
+            .primitives()
+            .next()
+            .unwrap()
+            .material()
+            .index();
+        material.map(|m| json["materials"][m].clone())
+    };
+    for entry in &primitives {
+        let material =
+            lightmapped_material(entry.node).expect("light-mapped primitives have a material");
+        let moz = &material["extensions"]["MOZ_lightmap"];
+        assert_eq!(moz["texCoord"], 1, "node {}", entry.node);
+        assert_eq!(
+            moz["intensity"].as_f64().unwrap() as f32,
+            written.lightmap_intensity
+        );
+        let texture = &json["textures"][moz["index"].as_u64().unwrap() as usize];
+        assert_eq!(texture["extras"]["kiln"]["transfer"], "sRGB");
+    }
+    let plain_quad_material = lightmapped_material(3).unwrap();
+    assert!(
+        plain_quad_material.get("extensions").is_none(),
+        "the plain quad keeps the plain material"
+    );
+    assert_eq!(
+        lightmapped_material(0).unwrap()["name"],
+        "textured (light-mapped)"
+    );
+    assert_eq!(
+        lightmapped_material(1).unwrap()["name"],
+        "red",
+        "no plain primitive uses red: changed in place"
+    );
+    assert_eq!(
+        lightmapped_material(4).unwrap()["name"],
+        "kiln light-mapped default material"
+    );
+    assert!(nodes[7]
+        .mesh()
+        .unwrap()
+        .primitives()
+        .next()
+        .unwrap()
+        .material()
+        .index()
+        .is_none());
+
+    for entry in &primitives {
+        let primitive = nodes[entry.node]
+            .mesh()
+            .unwrap()
+            .primitives()
+            .nth(entry.primitive)
+            .unwrap();
+        assert_eq!(primitive.mode(), gltf::mesh::Mode::Triangles);
+        let reader = primitive.reader(|b| Some(&buffers[b.index()]));
+        let uv1: Vec<[f32; 2]> = reader.read_tex_coords(1).unwrap().into_f32().collect();
+        assert_eq!(uv1, entry.uv1, "node {}", entry.node);
+        let indices: Vec<u32> = reader.read_indices().unwrap().into_u32().collect();
+        assert_eq!(indices, entry.indices);
+        assert!(matches!(
+            reader.read_indices().unwrap(),
+            gltf::mesh::util::ReadIndices::U16(_)
+        ));
+        let positions: Vec<[f32; 3]> = reader.read_positions().unwrap().collect();
+        let source_positions = match entry.mesh {
+            0 => &fixture.quad_positions,
+            1 => &fixture.tetra_positions,
+            _ => &fixture.triangle_positions,
+        };
+        let expected: Vec<[f32; 3]> = entry
+            .xref
+            .iter()
+            .map(|&x| source_positions[x as usize])
+            .collect();
+        assert_eq!(positions, expected, "node {}", entry.node);
+        let bounds = primitive.bounding_box();
+        let min: [f32; 3] =
+            std::array::from_fn(|c| expected.iter().map(|p| p[c]).fold(f32::INFINITY, f32::min));
+        let max: [f32; 3] = std::array::from_fn(|c| {
+            expected
+                .iter()
+                .map(|p| p[c])
+                .fold(f32::NEG_INFINITY, f32::max)
+        });
+        assert_eq!(
+            (bounds.min, bounds.max),
+            (min, max),
+            "POSITION min/max of node {}",
+            entry.node
+        );
+        assert!(reader.read_normals().is_some());
+        let uv0: Vec<[f32; 2]> = reader.read_tex_coords(0).unwrap().into_f32().collect();
+        match entry.mesh {
+            0 => {
+                let expected: Vec<_> = entry
+                    .xref
+                    .iter()
+                    .map(|&x| fixture.quad_uv0[x as usize])
+                    .collect();
+                assert_eq!(uv0, expected);
+                let colours: Vec<[u8; 4]> = reader.read_colors(0).unwrap().into_rgba_u8().collect();
+                let expected: Vec<[u8; 4]> = entry
+                    .xref
+                    .iter()
+                    .map(|&x| {
+                        let c = fixture.quad_colours[x as usize];
+                        [c[0], c[1], c[2], 255]
+                    })
+                    .collect();
+                assert_eq!(colours, expected);
+            }
+            1 => {
+                let tangents: Vec<[f32; 4]> = reader.read_tangents().unwrap().collect();
+                let expected: Vec<_> = entry
+                    .xref
+                    .iter()
+                    .map(|&x| fixture.tetra_tangents[x as usize])
+                    .collect();
+                assert_eq!(tangents, expected);
+            }
+            _ => assert_eq!(uv0, entry.uv1, "TEXCOORD_0 added as a copy of TEXCOORD_1"),
+        }
+    }
+
+    // The plain quad still draws the source geometry.
+    let plain = nodes[3].mesh().unwrap().primitives().next().unwrap();
+    let reader = plain.reader(|b| Some(&buffers[b.index()]));
+    assert_eq!(
+        reader.read_positions().unwrap().collect::<Vec<_>>(),
+        fixture.quad_positions
+    );
+    assert!(reader.read_tex_coords(1).is_none());
+
+    // The embedded light map: sRGB(E / k) in 8 bits.
+    let lightmap_texture = json["materials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find_map(|m| m["extensions"]["MOZ_lightmap"]["index"].as_u64())
+        .unwrap() as usize;
+    let image_index = json["textures"][lightmap_texture]["source"]
+        .as_u64()
+        .unwrap() as usize;
+    let png = &images[image_index];
+    assert_eq!((png.width, png.height), (32, 16));
+    assert_eq!(png.format, gltf::image::Format::R8G8B8);
+    let texel = |x: usize, y: usize| &png.pixels[(y * 32 + x) * 3..][..3];
+    let expected = |e: f32| (srgb_oetf(e / written.lightmap_intensity) * 255.0 + 0.5) as u8;
+    assert_eq!(
+        texel(3, 5),
+        [expected(35.0), expected(17.5), expected(8.75)]
+    );
+    assert_eq!(texel(31, 15)[0], 255, "above the percentile clips");
+    // The source's external texture is embedded too.
+    let albedo = &images[json["textures"][0]["source"].as_u64().unwrap() as usize];
+    assert_eq!((albedo.width, albedo.height), (2, 2));
+
+    if let Some((ok, text)) = validate(&out) {
+        assert!(ok, "glTF Validator found errors:\n{text}");
+        assert!(text.contains(" 0 errors"), "{text}");
+    }
+}
+
+#[test]
+fn lightmapped_glb_from_a_glb_source_round_trips() {
+    let dir = scratch("glb-from-glb");
+    let fixture = write_fixture(&dir);
+    let primitives = fixture_primitives();
+    let lightmap = fixture_lightmap();
+    let first = dir.join("first.glb");
+    write_lightmapped_glb(&fixture.gltf_path, &primitives, &lightmap, &first).unwrap();
+    // Light-map the glb again: only the plain quad (node 3), from the GLB binary chunk.
+    let again = vec![LightmappedPrimitive {
+        node: 3,
+        mesh: glb_json(&first)["nodes"][3]["mesh"].as_u64().unwrap() as usize,
+        primitive: 0,
+        xref: vec![0, 1, 2, 3],
+        uv1: vec![[0.5, 0.5], [1.0, 0.5], [1.0, 1.0], [0.5, 1.0]],
+        indices: vec![0, 1, 2, 0, 2, 3],
+    }];
+    let second = dir.join("second.glb");
+    write_lightmapped_glb(&first, &again, &lightmap, &second).unwrap();
+    let (document, buffers, _) = gltf::import(&second).unwrap();
+    let primitive = document
+        .nodes()
+        .nth(3)
+        .unwrap()
+        .mesh()
+        .unwrap()
+        .primitives()
+        .next()
+        .unwrap();
+    let reader = primitive.reader(|b| Some(&buffers[b.index()]));
+    assert_eq!(
+        reader.read_positions().unwrap().collect::<Vec<_>>(),
+        fixture.quad_positions
+    );
+    assert_eq!(
+        reader
+            .read_tex_coords(1)
+            .unwrap()
+            .into_f32()
+            .collect::<Vec<_>>(),
+        again[0].uv1
+    );
+    // Node 0's earlier light-mapping survives.
+    let quad = document
+        .nodes()
+        .next()
+        .unwrap()
+        .mesh()
+        .unwrap()
+        .primitives()
+        .next()
+        .unwrap();
+    let reader = quad.reader(|b| Some(&buffers[b.index()]));
+    assert_eq!(
+        reader
+            .read_tex_coords(1)
+            .unwrap()
+            .into_f32()
+            .collect::<Vec<_>>(),
+        primitives[0].uv1
+    );
+    if let Some((ok, text)) = validate(&second) {
+        assert!(ok, "glTF Validator found errors:\n{text}");
+    }
+}
+
+#[test]
+fn lightmapped_glb_rejects_entries_that_do_not_fit() {
+    let dir = scratch("glb-errors");
+    let fixture = write_fixture(&dir);
+    let lightmap = fixture_lightmap();
+    let out = dir.join("bad.glb");
+    /// Spoils one entry in one way.
+    type Spoil = fn(&mut LightmappedPrimitive);
+    let cases: [(&str, Spoil); 7] = [
+        ("draws mesh", |p| p.mesh = 1),
+        ("no such node", |p| p.node = 99),
+        ("no such primitive", |p| p.primitive = 3),
+        ("out of range for 4 source vertices", |p| p.xref[0] = 4),
+        ("uv1 entries", |p| p.uv1.truncate(5)),
+        ("out of range for 6 new vertices", |p| p.indices[2] = 6),
+        ("triangle list", |p| p.indices.truncate(5)),
+    ];
+    for (expected, break_it) in cases {
+        let mut primitives = fixture_primitives();
+        break_it(&mut primitives[0]);
+        let err =
+            write_lightmapped_glb(&fixture.gltf_path, &primitives, &lightmap, &out).unwrap_err();
+        assert!(matches!(err, OutputError::InvalidPrimitive { .. }), "{err}");
+        assert!(
+            err.to_string().contains(expected),
+            "{err} should say {expected:?}"
+        );
+        assert!(!out.exists());
+    }
+    let mut twice = fixture_primitives();
+    twice.push(twice[0].clone());
+    let err = write_lightmapped_glb(&fixture.gltf_path, &twice, &lightmap, &out).unwrap_err();
+    assert!(err.to_string().contains("listed twice"), "{err}");
+
+    std::fs::write(dir.join("broken.gltf"), "{ \"asset\": {} }").unwrap();
+    let err = write_lightmapped_glb(&dir.join("broken.gltf"), &[], &lightmap, &out).unwrap_err();
+    assert!(matches!(err, OutputError::Gltf { .. }), "{err}");
+}

@@ -948,3 +948,50 @@ fn lightmapped_glb_rejects_entries_that_do_not_fit() {
     let err = write_lightmapped_glb(&dir.join("broken.gltf"), &[], &lightmap, &out).unwrap_err();
     assert!(matches!(err, OutputError::Gltf { .. }), "{err}");
 }
+
+#[test]
+fn lightmapped_glb_uses_u32_indices_past_65535_vertices() {
+    let dir = scratch("glb-u32");
+    let fixture = write_fixture(&dir);
+    let vertices = 65_536_u32;
+    let quad = LightmappedPrimitive {
+        node: 0,
+        mesh: 0,
+        primitive: 0,
+        xref: (0..vertices).map(|i| i % 4).collect(),
+        uv1: (0..vertices)
+            .map(|i| [(i % 256) as f32 / 256.0, (i / 256) as f32 / 256.0])
+            .collect(),
+        indices: (0..vertices - 1).flat_map(|i| [i, i + 1, i / 2]).collect(),
+    };
+    let out = dir.join("big.glb");
+    write_lightmapped_glb(
+        &fixture.gltf_path,
+        std::slice::from_ref(&quad),
+        &fixture_lightmap(),
+        &out,
+    )
+    .unwrap();
+    let (document, buffers, _) = gltf::import(&out).unwrap();
+    let primitive = document
+        .nodes()
+        .next()
+        .unwrap()
+        .mesh()
+        .unwrap()
+        .primitives()
+        .next()
+        .unwrap();
+    let reader = primitive.reader(|b| Some(&buffers[b.index()]));
+    let indices = reader.read_indices().unwrap();
+    assert!(matches!(indices, gltf::mesh::util::ReadIndices::U32(_)));
+    assert_eq!(indices.into_u32().collect::<Vec<_>>(), quad.indices);
+    assert_eq!(
+        reader
+            .read_tex_coords(1)
+            .unwrap()
+            .into_f32()
+            .collect::<Vec<_>>(),
+        quad.uv1
+    );
+}

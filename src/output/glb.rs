@@ -33,8 +33,10 @@
 //! encoding: `{"transfer": "sRGB", "irradianceScale": k}`. Its sampler is bilinear without
 //! mipmaps (mip levels would mix neighbouring charts) and clamps to the edge.
 //!
-//! Not supported: Draco- or meshopt-compressed sources (decompress first), and extensions that
-//! reference accessors or buffer views other than EXT_mesh_gpu_instancing.
+//! Not supported: Draco- or meshopt-compressed sources (refused: decompress first); extensions
+//! that reference accessors or buffer views, other than EXT_mesh_gpu_instancing; and references
+//! to mesh or material indices inside extensions (KHR_materials_variants mappings,
+//! KHR_animation_pointer paths), which keep their source indices.
 
 use std::collections::{BTreeMap, BTreeSet, HashSet};
 use std::path::Path;

@@ -33,8 +33,10 @@
 //! encoding: `{"transfer": "sRGB", "irradianceScale": k}`. Its sampler is bilinear without
 //! mipmaps (mip levels would mix neighbouring charts) and clamps to the edge.
 //!
-//! Not supported: Draco- or meshopt-compressed sources (decompress first), and extensions that
-//! reference accessors or buffer views other than EXT_mesh_gpu_instancing.
+//! Not supported: Draco- or meshopt-compressed sources (refused: decompress first); extensions
+//! that reference accessors or buffer views, other than EXT_mesh_gpu_instancing; and references
+//! to mesh or material indices inside extensions (KHR_materials_variants mappings,
+//! KHR_animation_pointer paths), which keep their source indices.
 
 use std::collections::{BTreeMap, BTreeSet, HashSet};
 use std::path::Path;
@@ -293,7 +295,7 @@ fn check_entry(
             entry.uv1.len()
         ));
     }
-    if entry.indices.len() % 3 != 0 {
+    if !entry.indices.len().is_multiple_of(3) {
         return Err(format!(
             "{} indices is not a triangle list",
             entry.indices.len()
@@ -861,7 +863,7 @@ impl<'a> Rewrite<'a> {
 
     /// Serialises the JSON and binary chunk as a GLB (version 2, chunks padded to 4 bytes).
     fn into_glb(mut self) -> Result<Vec<u8>, OutputError> {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         self.json["accessors"] = Value::Array(std::mem::take(&mut self.accessors));
@@ -873,7 +875,7 @@ impl<'a> Rewrite<'a> {
                 path: self.source.path.clone(),
                 source,
             })?;
-        while json_chunk.len() % 4 != 0 {
+        while !json_chunk.len().is_multiple_of(4) {
             json_chunk.push(b' ');
         }
         let total = 12 + 8 + json_chunk.len() + 8 + self.bin.len();

@@ -1,7 +1,9 @@
 //! The `kiln` command line: parses arguments, runs the pipeline, prints errors on one line.
 
 use clap::{Parser, Subcommand};
-use kiln::pipeline::{self, BakeOptions, Method, PhotonIndirect, Progress, Quality};
+use kiln::pipeline::{
+    self, BakeOptions, Method, PhotonIndirect, Progress, Quality, RenderIndirect, RenderOptions,
+};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -34,6 +36,48 @@ enum Command {
     },
     /// Bake light maps (EXR, PNG preview, a light-mapped .glb and report.json).
     Bake(BakeArgs),
+    /// Render the scene from a camera with its baked light maps (or a reference).
+    Render(RenderArgs),
+    /// Compare two EXR images: false-colour relative difference and mean/RMS statistics.
+    Diff {
+        a: PathBuf,
+        b: PathBuf,
+        /// Difference image [default: <a>-vs-<b>.png beside a].
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// glTF scene (.gltf or .glb).
+    #[arg(default_value = DEFAULT_SCENE)]
+    scene: PathBuf,
+    /// Baked light maps [default: baked/<scene name>/; baked first if missing].
+    #[arg(long)]
+    lightmaps: Option<PathBuf>,
+    /// Camera index in the glTF file (a framing camera when the scene has none).
+    #[arg(long, default_value_t = 0)]
+    camera: usize,
+    #[arg(long, default_value_t = 512)]
+    width: u32,
+    #[arg(long, default_value_t = 512)]
+    height: u32,
+    /// Samples per pixel.
+    #[arg(long, default_value_t = 16)]
+    spp: u32,
+    /// Output image; the linear .exr and the tone-mapped .png are both written
+    /// [default: baked/<scene name>/render.png].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Where indirect diffuse light comes from.
+    #[arg(long, value_enum, default_value_t = RenderIndirect::Lightmap)]
+    indirect: RenderIndirect,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Photons for --indirect gather.
+    #[arg(long, default_value_t = 500_000)]
+    photons: u64,
 }
 
 /// Default scene of `kiln bake`.
@@ -122,6 +166,46 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     baked.out.display()
                 );
             }
+        }
+        Command::Render(args) => {
+            let opts = RenderOptions {
+                scene: args.scene,
+                lightmaps: args.lightmaps,
+                camera: args.camera,
+                width: args.width,
+                height: args.height,
+                spp: args.spp,
+                out: args.out,
+                indirect: args.indirect,
+                seed: args.seed,
+                photons: args.photons,
+            };
+            let mut progress = Progress::new(cli.quiet);
+            for path in pipeline::run_render(&opts, &mut progress)? {
+                if !cli.quiet {
+                    eprintln!("wrote {}", path.display());
+                }
+            }
+        }
+        Command::Diff { a, b, out } => {
+            let out = out.unwrap_or_else(|| {
+                let stem = |p: &PathBuf| {
+                    p.file_stem()
+                        .unwrap_or_default()
+                        .to_string_lossy()
+                        .into_owned()
+                };
+                a.with_file_name(format!("{}-vs-{}.png", stem(&a), stem(&b)))
+            });
+            let stats = pipeline::compare_images(&a, &b, &out)?;
+            println!(
+                "mean relative difference {:+.4}  rms {:.4}  max {:.4}  over {} pixels -> {}",
+                stats.mean,
+                stats.rms,
+                stats.max_abs,
+                stats.compared_texels,
+                out.display()
+            );
         }
     }
     Ok(())

@@ -4,10 +4,12 @@
 
 mod estimators;
 mod progress;
+mod render;
 mod unwrap;
 
 pub use estimators::{sample_position, PhotonEstimator, PhotonIndirect, RadiosityEstimator};
 pub use progress::{peak_memory_mib, Progress, Stage, StageTiming};
+pub use render::{compare_images, run_render, RenderIndirect, RenderOptions};
 pub use unwrap::{unwrap, SceneAtlas};
 
 use crate::error::{Error, Result};
@@ -178,6 +180,7 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
             "height": scene_atlas.atlas.height,
             "pages": scene_atlas.atlas.pages,
             "texels_per_unit": opts.texels_per_unit,
+            "max_size": opts.max_atlas,
             "covered_texels": covered,
             "coverage": covered as f64 / layout.texel_count().max(1) as f64,
             "samples": layout.samples.len(),

@@ -1,0 +1,243 @@
+//! `kiln render`: the scene from a camera, with indirect diffuse light from the baked maps
+//! (or photon gathering, or path tracing, or none), written as linear EXR and tone-mapped PNG.
+
+use super::{default_out_dir, unwrap, BakeOptions, Progress};
+use crate::error::{Error, Result};
+use crate::lightmap::lookup::LightmapLookup;
+use crate::lightmap::AtlasSettings;
+use crate::math::{Rgb, Rng};
+use crate::output::{self, RgbaImage};
+use crate::photon::{trace_photons, PhotonMaps, PhotonSettings};
+use crate::render::{render, IndirectIrradiance, IndirectMode, RenderSettings};
+use crate::scene::{Scene, SurfaceHit};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+
+/// Where the renderer takes indirect diffuse light from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum RenderIndirect {
+    /// The baked light maps (bilinear at TEXCOORD_1).
+    Lightmap,
+    /// Photon-map final gathering at render time, no light map.
+    Gather,
+    /// Unbiased path tracing (the reference).
+    Path,
+    /// Direct and specular light only.
+    None,
+}
+
+/// Everything `kiln render` is asked to do.
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    pub scene: PathBuf,
+    /// Baked folder with `report.json` and `photon/indirect.exr` (or `radiosity/`);
+    /// `baked/<scene>/` when `None`.
+    pub lightmaps: Option<PathBuf>,
+    pub camera: usize,
+    pub width: u32,
+    pub height: u32,
+    pub spp: u32,
+    /// Output image (.exr or .png; both are written); `baked/<scene>/render.png` when `None`.
+    pub out: Option<PathBuf>,
+    pub indirect: RenderIndirect,
+    pub seed: u64,
+    /// Photons for `--indirect gather`.
+    pub photons: u64,
+}
+
+/// The baked light map read back as an indirect-irradiance source for the renderer.
+struct BakedIndirect(LightmapLookup);
+
+impl IndirectIrradiance for BakedIndirect {
+    fn indirect_irradiance(&self, hit: &SurfaceHit, _rng: &mut Rng) -> Option<Rgb> {
+        self.0.irradiance(hit.triangle, hit.b1, hit.b2)
+    }
+}
+
+/// Photon-map final gathering at render time.
+struct GatheredIndirect<'a> {
+    scene: &'a Scene,
+    maps: PhotonMaps,
+    rays: u32,
+}
+
+impl IndirectIrradiance for GatheredIndirect<'_> {
+    fn indirect_irradiance(&self, hit: &SurfaceHit, rng: &mut Rng) -> Option<Rgb> {
+        let (ng, ns) = (hit.geometric_normal, hit.shading_normal);
+        let g = self
+            .maps
+            .gather_indirect(self.scene, &hit.position, ng, ns, self.rays, rng);
+        Some(g.irradiance + self.maps.caustic_irradiance(hit.position.p, ng))
+    }
+}
+
+/// Reads the baked indirect light map of `scene` from `dir`, re-deriving the atlas with the
+/// bake's settings (the unwrap is deterministic).
+fn load_lightmap(scene: &Scene, dir: &Path) -> Result<LightmapLookup> {
+    let report_path = dir.join("report.json");
+    let text = std::fs::read_to_string(&report_path)
+        .map_err(|e| Error::input(&report_path, format!("cannot read: {e}")))?;
+    let report: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| Error::input(&report_path, format!("invalid report: {e}")))?;
+    let tpu = report["atlas"]["texels_per_unit"]
+        .as_f64()
+        .ok_or_else(|| Error::input(&report_path, "no atlas.texels_per_unit"))?;
+    let max_size = report["atlas"]["max_size"].as_u64().unwrap_or(4096) as u32;
+    let scene_atlas = unwrap(
+        scene,
+        &AtlasSettings {
+            texels_per_unit: tpu as f32,
+            max_size,
+            ..AtlasSettings::default()
+        },
+    )?;
+    let method = if dir.join("photon/indirect.exr").exists() {
+        "photon"
+    } else {
+        "radiosity"
+    };
+    let mut pixels = Vec::new();
+    for page in 0..scene_atlas.atlas.pages {
+        let suffix = if page == 0 {
+            String::new()
+        } else {
+            format!("-{page}")
+        };
+        let path = dir.join(method).join(format!("indirect{suffix}.exr"));
+        let img = output::read_exr(&path).map_err(|e| Error::input(&path, e.to_string()))?;
+        if (img.width, img.height) != (scene_atlas.atlas.width, scene_atlas.atlas.height) {
+            return Err(Error::input(
+                &path,
+                format!(
+                    "light map is {}×{} but the scene's atlas is {}×{}: bake again",
+                    img.width, img.height, scene_atlas.atlas.width, scene_atlas.atlas.height
+                ),
+            ));
+        }
+        pixels.extend(img.pixels);
+    }
+    Ok(LightmapLookup::new(
+        scene_atlas.atlas.width,
+        scene_atlas.atlas.height,
+        pixels,
+        scene_atlas.triangle_uvs(scene),
+    ))
+}
+
+/// Runs `kiln render`; returns the paths written.
+pub fn run_render(opts: &RenderOptions, progress: &mut Progress) -> Result<Vec<PathBuf>> {
+    let baked = opts
+        .lightmaps
+        .clone()
+        .unwrap_or_else(|| default_out_dir(&opts.scene));
+    if opts.indirect == RenderIndirect::Lightmap && !baked.join("report.json").exists() {
+        progress.note(&format!(
+            "no light maps in {}: baking them first",
+            baked.display()
+        ));
+        let bake = BakeOptions {
+            out: Some(baked.clone()),
+            seed: opts.seed,
+            ..BakeOptions::new(opts.scene.clone())
+        };
+        super::run_bake(&bake, progress)?;
+    }
+    let stage = progress.stage("load", 0);
+    let scene = crate::scene::load(&opts.scene)?;
+    progress.finish(stage);
+
+    let lookup;
+    let gathered;
+    let indirect = match opts.indirect {
+        RenderIndirect::Lightmap => {
+            let stage = progress.stage("light maps", 0);
+            lookup = BakedIndirect(load_lightmap(&scene, &baked)?);
+            progress.finish(stage);
+            IndirectMode::Lightmap(&lookup)
+        }
+        RenderIndirect::Gather => {
+            let stage = progress.stage("photons", opts.photons);
+            let counter = stage.counter();
+            let mut maps = trace_photons(
+                &scene,
+                &PhotonSettings {
+                    photons: opts.photons,
+                    seed: opts.seed,
+                    ..PhotonSettings::default()
+                },
+                &counter,
+            );
+            drop(counter);
+            maps.precompute_irradiance(4);
+            progress.finish(stage);
+            gathered = GatheredIndirect {
+                scene: &scene,
+                maps,
+                rays: 64,
+            };
+            IndirectMode::Gather(&gathered)
+        }
+        RenderIndirect::Path => IndirectMode::Path,
+        RenderIndirect::None => IndirectMode::None,
+    };
+    let settings = RenderSettings {
+        camera: opts.camera,
+        width: opts.width,
+        height: opts.height,
+        spp: opts.spp,
+        seed: opts.seed,
+        max_depth: 16,
+        indirect,
+    };
+    let stage = progress.stage("render", opts.width as u64 * opts.height as u64);
+    let counter = stage.counter();
+    let image = render(&scene, &settings, &counter)?;
+    drop(counter);
+    progress.finish(stage);
+    progress.note(&format!(
+        "{} rays, {:.2} Mrays/s",
+        image.stats.rays,
+        image.stats.rays_per_second / 1e6
+    ));
+
+    let out = opts.out.clone().unwrap_or_else(|| baked.join("render.png"));
+    let (exr, png) = (out.with_extension("exr"), out.with_extension("png"));
+    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(|e| Error::output(parent, e))?;
+    }
+    let rgba = RgbaImage {
+        width: image.width,
+        height: image.height,
+        pixels: image.pixels.iter().map(|c| [c.r, c.g, c.b, 1.0]).collect(),
+    };
+    output::write_exr(&exr, &rgba).map_err(|e| Error::output(&exr, e))?;
+    output::write_png_preview(&png, &rgba, output::auto_exposure(&rgba))
+        .map_err(|e| Error::output(&png, e))?;
+    let report = exr.with_extension("json");
+    output::write_report(
+        &report,
+        &json!({
+            "scene": scene.name,
+            "indirect": opts.indirect,
+            "width": opts.width,
+            "height": opts.height,
+            "spp": opts.spp,
+            "seed": opts.seed,
+            "stats": image.stats,
+        }),
+    )
+    .map_err(|e| Error::output(&report, e))?;
+    Ok(vec![exr, png, report])
+}
+
+/// `kiln compare-images`: a false-colour relative-difference PNG of two EXRs and its mean and
+/// RMS relative difference.
+pub fn compare_images(a: &Path, b: &Path, out: &Path) -> Result<crate::output::DifferenceStats> {
+    let ia = output::read_exr(a).map_err(|e| Error::input(a, e.to_string()))?;
+    let ib = output::read_exr(b).map_err(|e| Error::input(b, e.to_string()))?;
+    let diff = output::false_colour_relative_difference(&ia, &ib)
+        .map_err(|e| Error::input(a, e.to_string()))?;
+    output::encode_png_srgb8(out, &diff.image).map_err(|e| Error::output(out, e))?;
+    Ok(diff.stats)
+}

@@ -107,7 +107,9 @@ fn bench(c: &mut Criterion) {
                         p,
                         error: Vec3::splat(1e-6),
                     };
-                    maps.gather_indirect(&scene, &at, n, n, rays, &mut rng).r
+                    maps.gather_indirect(&scene, &at, n, n, rays, &mut rng)
+                        .irradiance
+                        .r
                 })
                 .sum::<f32>()
         })

@@ -38,6 +38,11 @@ enum Command {
     Bake(BakeArgs),
     /// Render the scene from a camera with its baked light maps (or a reference).
     Render(RenderArgs),
+    /// Compare the photon and radiosity light maps of a `--method both` bake, texel by texel.
+    Compare {
+        /// A baked folder, e.g. baked/cornell-box.
+        dir: PathBuf,
+    },
     /// Compare two EXR images: false-colour relative difference and mean/RMS statistics.
     Diff {
         a: PathBuf,
@@ -186,6 +191,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     eprintln!("wrote {}", path.display());
                 }
             }
+        }
+        Command::Compare { dir } => {
+            let mut progress = Progress::new(cli.quiet);
+            pipeline::run_compare(&dir, &mut progress)?;
         }
         Command::Diff { a, b, out } => {
             let out = out.unwrap_or_else(|| {

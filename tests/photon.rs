@@ -359,7 +359,8 @@ fn furnace_box() {
         };
         let mut rng = Rng::new(2, Domain::Texel, i as u64);
         gathered.push(rel_err(
-            maps.gather_indirect(&scene, &at, n, n, rays, &mut rng),
+            maps.gather_indirect(&scene, &at, n, n, rays, &mut rng)
+                .irradiance,
             PI as f64,
         ));
         fast.push(rel_err(maps.indirect_estimate(p, n), PI as f64));

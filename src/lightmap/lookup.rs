@@ -30,7 +30,7 @@ impl LightmapLookup {
         pixels: Vec<[f32; 4]>,
         triangles: Vec<Option<TriangleUv>>,
     ) -> LightmapLookup {
-        assert!(width > 0 && height > 0 && pixels.len() % (width * height) as usize == 0);
+        assert!(width > 0 && height > 0 && pixels.len().is_multiple_of((width * height) as usize));
         LightmapLookup {
             width,
             height,

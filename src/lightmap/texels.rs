@@ -217,7 +217,8 @@ pub fn rasterize(
             start = i;
         }
     }
-    let tasks: Vec<(Vec<(u64, u32, f32)>, Vec<TexelSample>)> = runs
+    type Task = (Vec<(u64, u32, f32)>, Vec<TexelSample>);
+    let tasks: Vec<Task> = runs
         .par_chunks(TEXELS_PER_TASK)
         .map(|chunk| {
             let mut texels = Vec::with_capacity(chunk.len());
@@ -351,7 +352,8 @@ impl Raster<'_> {
         let g = &self.instances[i as usize];
         let page = self.atlas.meshes[g.mesh].instances[g.instance].page as u64;
         let uv = self.uv(i, t);
-        if !(signed_area(&uv).abs() > MIN_COVERAGE) {
+        // Also rejects NaN areas.
+        if signed_area(&uv).abs().partial_cmp(&MIN_COVERAGE) != Some(std::cmp::Ordering::Greater) {
             return;
         }
         let (w, h) = (self.atlas.width, self.atlas.height);

@@ -296,7 +296,7 @@ impl EmissionSequence {
             a /= phi;
             *aj = (a * 2f64.powi(64)) as u64;
         }
-        let key = mix64(seed ^ 0x5eed_0f_5e9);
+        let key = mix64(seed ^ 0x0005_eed0_f5e9);
         let shift = std::array::from_fn(|j| mix64(key.wrapping_add(j as u64 + 1)));
         EmissionSequence { alpha, shift }
     }

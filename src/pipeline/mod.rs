@@ -2,11 +2,13 @@
 //! load → atlas → texels → photons and/or radiosity → light maps → output, each stage with a
 //! progress bar, its time and peak memory in the report.
 
+mod compare;
 mod estimators;
 mod progress;
 mod render;
 mod unwrap;
 
+pub use compare::run_compare;
 pub use estimators::{sample_position, PhotonEstimator, PhotonIndirect, RadiosityEstimator};
 pub use progress::{peak_memory_mib, Progress, Stage, StageTiming};
 pub use render::{compare_images, run_render, RenderIndirect, RenderOptions};
@@ -170,7 +172,7 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
 
     let mut report = json!({
         "scene": scene.name,
-        "source": opts.scene,
+        "source": std::fs::canonicalize(&opts.scene).unwrap_or_else(|_| opts.scene.clone()),
         "seed": opts.seed,
         "method": opts.method,
         "quality": opts.quality,
@@ -266,6 +268,9 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
     let report_path = dir.join("report.json");
     output::write_report(&report_path, &report).map_err(|e| Error::output(&report_path, e))?;
     let out = dir.commit().map_err(|e| Error::output(&out, e))?;
+    if opts.method == Method::Both {
+        run_compare(&out, progress)?;
+    }
     Ok(Baked { out, report })
 }
 

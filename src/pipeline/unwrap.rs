@@ -106,7 +106,7 @@ pub fn unwrap(scene: &Scene, settings: &AtlasSettings) -> crate::error::Result<S
 impl SceneAtlas {
     /// Rasterises every instance's charts into texel sample points.
     pub fn texels(&self, scene: &Scene, samples_per_texel: u32) -> TexelLayout {
-        let mut geometry: Vec<(usize, usize, Vec<Vec3>, Vec<Vec3>, Vec<u32>)> = Vec::new();
+        let mut geometry: Vec<WorldInstance> = Vec::new();
         for (m, &p) in self.primitive_of_mesh.iter().enumerate() {
             let prim = &scene.primitives[p as usize];
             for (j, &i) in self.instances_of_mesh[m].iter().enumerate() {
@@ -124,20 +124,26 @@ impl SceneAtlas {
                         .map(|&n| (inst.normal_matrix * n).normalize_or_zero())
                         .collect()
                 };
-                let ids = (0..prim.indices.len() as u32)
+                let triangle_ids = (0..prim.indices.len() as u32)
                     .map(|t| inst.first_triangle + t)
                     .collect();
-                geometry.push((m, j, positions, normals, ids));
+                geometry.push(WorldInstance {
+                    mesh: m,
+                    instance: j,
+                    positions,
+                    normals,
+                    triangle_ids,
+                });
             }
         }
         let instances: Vec<InstanceGeometry> = geometry
             .iter()
-            .map(|(m, j, p, n, ids)| InstanceGeometry {
-                mesh: *m,
-                instance: *j,
-                positions: p,
-                normals: n,
-                triangle_ids: ids,
+            .map(|g| InstanceGeometry {
+                mesh: g.mesh,
+                instance: g.instance,
+                positions: &g.positions,
+                normals: &g.normals,
+                triangle_ids: &g.triangle_ids,
             })
             .collect();
         let probe = |origin: Vec3, dir: Vec3, t_max: f32| {
@@ -198,6 +204,15 @@ impl SceneAtlas {
         }
         out
     }
+}
+
+/// One drawn instance's vertices in world space, owned while the texels are rasterised.
+struct WorldInstance {
+    mesh: usize,
+    instance: usize,
+    positions: Vec<Vec3>,
+    normals: Vec<Vec3>,
+    triangle_ids: Vec<u32>,
 }
 
 /// Area-weighted vertex normals, for primitives that have none.

@@ -80,13 +80,14 @@ impl PrecomputedIrradiance {
     pub fn lookup(&self, p: Vec3, n: Vec3) -> Option<Rgb> {
         let tree = self.tree.as_ref()?;
         let r2 = self.max_radius * self.max_radius;
+        // k-NN then the radius cut: see `PhotonMap::irradiance`.
         tree.query(&p.to_array())
             .nearest_n::<SquaredEuclidean<f32>>(
                 NonZeroUsize::new(LOOKUP_CANDIDATES).expect("nonzero"),
             )
-            .within(r2)
             .execute()
             .into_iter()
+            .filter(|f| f.distance <= r2)
             .map(|f| &self.points[f.item as usize])
             .find(|(normal, _)| normal.unpack().dot(n) >= self.min_normal_cos)
             .map(|(_, e)| e.unpack())

@@ -165,11 +165,13 @@ impl PhotonMap {
             return Rgb::BLACK;
         };
         let max_r2 = settings.max_radius * settings.max_radius;
-        let found = tree
+        // The k nearest, then cut to the max radius: a k-NN search prunes by its k-th
+        // distance, where a radius-bounded one would visit every photon inside the radius.
+        let mut found = tree
             .query(&p.to_array())
             .nearest_n::<SquaredEuclidean<f32>>(k)
-            .within(max_r2)
             .execute();
+        found.retain(|f| f.distance <= max_r2);
         let r2 = if found.len() == k.get() {
             found.iter().fold(0.0f32, |m, f| m.max(f.distance))
         } else {

@@ -132,9 +132,9 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
             } else {
                 table[i].2.get(&name).copied()
             };
-            a.map_or("-".into(), |a| {
-                format!("{:.3}", a.photon / a.radiosity.max(f64::MIN_POSITIVE))
-            })
+            // A ratio is shown only where radiosity has light to compare against.
+            a.filter(|a| a.radiosity > 0.0)
+                .map_or("-".into(), |a| format!("{:.3}", a.photon / a.radiosity))
         };
         println!(
             "{:<24} {:>10} {:>10} {:>10}",

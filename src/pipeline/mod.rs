@@ -66,7 +66,7 @@ impl Quality {
                 cache_spacing: 4,
             },
             Quality::Default => QualitySettings {
-                photons: 500_000,
+                photons: 300_000,
                 gather_rays: 256,
                 area_samples: 16,
                 samples_per_texel: 4,

@@ -1,10 +1,13 @@
 //! Radiosity throughput: hemicube shooter rows per second (N = 128, 1 and 2 threads) in a
-//! Cornell box of a few thousand patches, and that box solved by shooting to residual 1e-3.
+//! Cornell box of a few thousand patches, and that box solved to residual 1e-3 by shooting and
+//! by Gauss-Seidel gathering.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use kiln::math::Rgb;
 use kiln::radiosity::fixtures::QuadScene;
-use kiln::radiosity::{solve, FormFactors, HemicubeFormFactors, PatchSet, RadiositySettings};
+use kiln::radiosity::{
+    solve, FormFactors, HemicubeFormFactors, PatchSet, RadiositySettings, RadiosityStats, Solver,
+};
 use rayon::prelude::*;
 use std::time::Duration;
 
@@ -46,12 +49,27 @@ fn hemicube_rows(c: &mut Criterion) {
 
 fn cornell_solve(c: &mut Criterion) {
     let scene = QuadScene::cornell_box(Rgb::splat(20.0)).load("bench-cornell-solve");
-    let settings = RadiositySettings::default();
-    let sol = solve(&scene, &settings, &|_| {}).unwrap();
-    let s = &sol.stats;
+    let mut group = c.benchmark_group("Cornell box to residual 1e-3");
+    group.sample_size(10);
+    group.measurement_time(Duration::from_secs(30));
+    for solver in [Solver::Shooting, Solver::GaussSeidel] {
+        let settings = RadiositySettings {
+            solver,
+            ..Default::default()
+        };
+        group.bench_function(format!("{solver:?}"), |b| {
+            report(&solve(&scene, &settings, &|_| {}).unwrap().stats);
+            b.iter(|| solve(&scene, &settings, &|_| {}).unwrap().stats.iterations)
+        });
+    }
+    group.finish();
+}
+
+fn report(s: &RadiosityStats) {
     eprintln!(
-        "Cornell box: {} patches, {} steps, {} shots, residual {:.2e}, form factors {:.2} s, \
+        "Cornell box {:?}: {} patches, {} steps, {} shots, residual {:.2e}, form factors {:.2} s, \
          solve {:.2} s, row sums {:.4}..{:.4}, reciprocity mean {:.3} max {:.3} ({} pairs)",
+        s.solver,
         s.patches,
         s.iterations,
         s.shots,
@@ -64,13 +82,6 @@ fn cornell_solve(c: &mut Criterion) {
         s.reciprocity.max_relative_error,
         s.reciprocity.pairs
     );
-    let mut group = c.benchmark_group("Cornell box shooting to 1e-3");
-    group.sample_size(10);
-    group.measurement_time(Duration::from_secs(30));
-    group.bench_function("solve", |b| {
-        b.iter(|| solve(&scene, &settings, &|_| {}).unwrap().stats.shots)
-    });
-    group.finish();
 }
 
 criterion_group!(benches, hemicube_rows, cornell_solve);

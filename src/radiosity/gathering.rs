@@ -75,7 +75,7 @@ pub(crate) fn gather(
     let form_factor_seconds = started.elapsed().as_secs_f64();
     let rows: Vec<(usize, &[f32])> = (0..n).map(|i| (i, &f[i * n..(i + 1) * n])).collect();
     let recip = reciprocity(input.patches, &rows, input.reciprocity_threshold);
-    let row_sums = RowSumStats::of(rows.iter().map(|(_, r)| r.iter().sum::<f32>()));
+    let row_sums = RowSumStats::of(rows.iter().map(|(_, r)| r.iter().fold(0.0, |s, f| s + f)));
 
     // Gathered irradiance F·B of a channel-blocked radiosity vector.
     let gather_vector = |b: &[f64]| -> Vec<[f64; 3]> {

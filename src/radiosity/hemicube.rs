@@ -141,30 +141,24 @@ pub struct HemicubeScratch {
     inv_depth: Vec<f32>,
     /// Patch index (or [`EMPTY`], [`OCCLUDER`]) per cell.
     item: Vec<u32>,
-    /// Shooter-local corners and item id of everything drawn this row.
-    drawn: Vec<([Vec3; 3], u32)>,
+    /// Everything drawn this row: shooter-local corners, item id, and the mask of faces
+    /// (bit k: `FACES[k]`) its source triangle may cover.
+    drawn: Vec<([Vec3; 3], u32, u8)>,
 }
 
 /// Hemicube form factors over a patch set, with the scene's specular triangles as occluders.
 pub struct HemicubeFormFactors<'a> {
     patches: &'a PatchSet,
-    occluders: Vec<[Vec3; 3]>,
+    /// Corners of every scene triangle (patches' source triangles and occluders).
+    triangles: Vec<[Vec3; 3]>,
     cube: Hemicube,
 }
 
 impl<'a> HemicubeFormFactors<'a> {
     pub fn new(scene: &Scene, patches: &'a PatchSet, resolution: usize) -> Self {
-        let occluders = patches
-            .specular_triangles
-            .iter()
-            .map(|&t| {
-                let t = &scene.triangles[t as usize];
-                [t.v0, t.v1, t.v2]
-            })
-            .collect();
         HemicubeFormFactors {
             patches,
-            occluders,
+            triangles: scene.triangles.iter().map(|t| [t.v0, t.v1, t.v2]).collect(),
             cube: Hemicube::new(resolution),
         }
     }
@@ -172,6 +166,33 @@ impl<'a> HemicubeFormFactors<'a> {
     pub fn hemicube(&self) -> &Hemicube {
         &self.cube
     }
+}
+
+/// Bit k set when the view-space point v = (a, b, depth) of a face is outside clip plane k
+/// of [`FaceTarget::plane`].
+fn outcode(v: Vec3, near: f32, b_min: f32) -> u8 {
+    (v.z < near) as u8
+        | ((v.x > v.z) as u8) << 1
+        | ((-v.x > v.z) as u8) << 2
+        | ((v.y > v.z) as u8) << 3
+        | ((v.y < b_min * v.z) as u8) << 4
+}
+
+/// The faces (bit k: `FACES[k]`) that the shooter-local triangle `l` may cover; 0 when it
+/// lies in or below the shooter's plane.
+fn face_mask(l: &[Vec3; 3], near: f32) -> u8 {
+    let extent = l[0].abs().max(l[1].abs()).max(l[2].abs()).max_element();
+    if l[0].z.max(l[1].z).max(l[2].z) <= 1e-6 * extent {
+        return 0;
+    }
+    let mut mask = 0;
+    for (k, face) in FACES.iter().enumerate() {
+        let codes = l.map(|v| outcode(face.to_face(v), near, face.b_min()));
+        if codes[0] & codes[1] & codes[2] == 0 {
+            mask |= 1 << k;
+        }
+    }
+    mask
 }
 
 impl FormFactors for HemicubeFormFactors<'_> {
@@ -182,7 +203,7 @@ impl FormFactors for HemicubeFormFactors<'_> {
         HemicubeScratch {
             inv_depth: vec![0.0; cells],
             item: vec![EMPTY; cells],
-            drawn: Vec::with_capacity(self.patches.len() + self.occluders.len()),
+            drawn: Vec::with_capacity(self.patches.len()),
         }
     }
 
@@ -194,35 +215,44 @@ impl FormFactors for HemicubeFormFactors<'_> {
         let near = 1e-3 * shooter.area.sqrt();
         let local = |p: Vec3| frame.to_local(p - eye);
 
-        // Everything in front of the shooter's plane, in shooter-local coordinates.
+        // Everything in front of the shooter's plane, in shooter-local coordinates, culled
+        // source triangle by source triangle (its patches lie inside it).
         scratch.drawn.clear();
-        let mut push = |corners: [Vec3; 3], id: u32| {
-            let l = corners.map(local);
-            let extent = l[0].abs().max(l[1].abs()).max(l[2].abs()).max_element();
-            if l[0].z.max(l[1].z).max(l[2].z) > 1e-6 * extent {
-                scratch.drawn.push((l, id));
-            }
-        };
-        for (j, p) in self.patches.patches.iter().enumerate() {
-            if j == i {
+        for (t, corners) in self.triangles.iter().enumerate() {
+            let mask = face_mask(&corners.map(local), near);
+            if mask == 0 {
                 continue;
             }
-            if p.normal.dot(eye - p.centroid) > 0.0 {
-                push(p.corners, j as u32);
-            } else if !p.has_twin {
-                push(p.corners, OCCLUDER);
+            let Some(tp) = self.patches.triangles[t] else {
+                scratch.drawn.push((corners.map(local), OCCLUDER, mask));
+                continue;
+            };
+            for j in tp.first as usize..(tp.first + tp.count()) as usize {
+                if j == i {
+                    continue;
+                }
+                let p = &self.patches.patches[j];
+                let id = if p.normal.dot(eye - p.centroid) > 0.0 {
+                    j as u32
+                } else if !p.has_twin {
+                    OCCLUDER
+                } else {
+                    continue;
+                };
+                let l = p.corners.map(local);
+                let patch_mask = mask & face_mask(&l, near);
+                if patch_mask != 0 {
+                    scratch.drawn.push((l, id, patch_mask));
+                }
             }
-        }
-        for &o in &self.occluders {
-            push(o, OCCLUDER);
         }
 
         scratch.inv_depth.fill(0.0);
         scratch.item.fill(EMPTY);
         let n = self.cube.resolution;
         let mut offset = 0;
-        for face in FACES {
-            let rows = Hemicube::rows(face, n);
+        for (k, face) in FACES.iter().enumerate() {
+            let rows = Hemicube::rows(*face, n);
             let cells = n * rows;
             let mut target = FaceTarget {
                 width: n,
@@ -233,8 +263,10 @@ impl FormFactors for HemicubeFormFactors<'_> {
                 inv_depth: &mut scratch.inv_depth[offset..offset + cells],
                 item: &mut scratch.item[offset..offset + cells],
             };
-            for (l, id) in &scratch.drawn {
-                target.draw(l.map(|v| face.to_face(v)), *id);
+            for (l, id, mask) in &scratch.drawn {
+                if mask & (1 << k) != 0 {
+                    target.draw(l.map(|v| face.to_face(v)), *id);
+                }
             }
             offset += cells;
         }
@@ -273,14 +305,9 @@ impl FaceTarget<'_> {
         }
     }
 
-    /// Bit k set when `v` is outside plane k.
-    fn outcode(&self, v: Vec3) -> u8 {
-        (0..5).fold(0, |code, k| code | (((self.plane(k, v) < 0.0) as u8) << k))
-    }
-
     /// Clips the view-space triangle to the face's view volume and rasterises it.
     fn draw(&mut self, tri: [Vec3; 3], id: u32) {
-        let codes = tri.map(|v| self.outcode(v));
+        let codes = tri.map(|v| outcode(v, self.near, self.b_min));
         if codes[0] & codes[1] & codes[2] != 0 {
             return;
         }
@@ -351,28 +378,41 @@ impl FaceTarget<'_> {
             return;
         }
         let (c1, r1) = (c1 as usize, r1 as usize);
-        let inv_area = 1.0 / area;
-        // Edge functions w_k (opposite vertex k), each linear in x and y.
-        let edge = |a: Vec3, b: Vec3| (a.y - b.y, b.x - a.x, a.x * b.y - a.y * b.x);
+        // Edge functions w_k(x, y) = a x + b y + c (opposite vertex k, ≥ 0 inside), and the
+        // plane of 1/depth, Σ_k w_k z_k / area, in the same form.
+        let edge = |p: Vec3, q: Vec3| Vec3::new(p.y - q.y, q.x - p.x, p.x * q.y - p.y * q.x);
         let e = [edge(p1, p2), edge(p2, p0), edge(p0, p1)];
-        let z = [p0.z, p1.z, p2.z];
+        let depth = (e[0] * p0.z + e[1] * p1.z + e[2] * p2.z) / area;
+        // Cell centres this close outside an edge (in cells) still count, so that edges shared
+        // by two triangles never leave a crack; the depth test settles the overlap.
+        const SLACK: f32 = 1e-4;
         for r in r0..=r1 {
             let y = r as f32 + 0.5;
-            let x = c0 as f32 + 0.5;
-            let mut w = e.map(|(ea, eb, ec)| ea * x + eb * y + ec);
+            // The span of x where all three edge functions are ≥ 0.
+            let (mut lo, mut hi) = (c0 as f32 + 0.5, c1 as f32 + 0.5);
+            for ek in &e {
+                let c = ek.y * y + ek.z;
+                if ek.x > 0.0 {
+                    lo = lo.max(-c / ek.x - SLACK);
+                } else if ek.x < 0.0 {
+                    hi = hi.min(-c / ek.x + SLACK);
+                } else if c < 0.0 {
+                    hi = f32::NEG_INFINITY;
+                }
+            }
+            if lo > hi {
+                continue;
+            }
+            let first = ((lo - 0.5).ceil() as usize).max(c0);
+            let last = ((hi - 0.5).floor() as usize).min(c1);
             let base = r * self.width;
-            for c in c0..=c1 {
-                if w[0] >= 0.0 && w[1] >= 0.0 && w[2] >= 0.0 {
-                    let d = (w[0] * z[0] + w[1] * z[1] + w[2] * z[2]) * inv_area;
-                    let k = base + c;
-                    if d > self.inv_depth[k] {
-                        self.inv_depth[k] = d;
-                        self.item[k] = id;
-                    }
+            let mut d = depth.x * (first as f32 + 0.5) + depth.y * y + depth.z;
+            for k in base + first..=base + last {
+                if d > self.inv_depth[k] {
+                    self.inv_depth[k] = d;
+                    self.item[k] = id;
                 }
-                for (wk, ek) in w.iter_mut().zip(&e) {
-                    *wk += ek.0;
-                }
+                d += depth.x;
             }
         }
     }

@@ -108,7 +108,7 @@ pub(crate) fn shoot(
                         .filter(|&(_, &f)| f > 0.0)
                         .map(|(j, &f)| (j as u32, f))
                         .collect();
-                    let sum = receivers.iter().map(|&(_, f)| f as f64).sum::<f64>() as f32;
+                    let sum = receivers.iter().fold(0.0f64, |s, &(_, f)| s + f as f64) as f32;
                     Row { receivers, sum }
                 },
             )

@@ -57,8 +57,13 @@ fn cornell_solve(c: &mut Criterion) {
             solver,
             ..Default::default()
         };
+        // Statistics of one solve, printed once and only when this benchmark is selected.
+        let mut reported = false;
         group.bench_function(format!("{solver:?}"), |b| {
-            report(&solve(&scene, &settings, &|_| {}).unwrap().stats);
+            if !reported {
+                report(&solve(&scene, &settings, &|_| {}).unwrap().stats);
+                reported = true;
+            }
             b.iter(|| solve(&scene, &settings, &|_| {}).unwrap().stats.iterations)
         });
     }

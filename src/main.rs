@@ -102,9 +102,9 @@ struct BakeArgs {
     /// Photons to emit [default: from --quality].
     #[arg(long)]
     photons: Option<u64>,
-    /// Light-map texel density in texels per metre.
-    #[arg(long, default_value_t = kiln::lightmap::DEFAULT_TEXELS_PER_UNIT)]
-    texels_per_unit: f32,
+    /// Light-map texel density in texels per metre [default: 300, lowered for large scenes].
+    #[arg(long)]
+    texels_per_unit: Option<f32>,
     /// Largest atlas page in texels; more pages are used beyond it.
     #[arg(long, default_value_t = 4096)]
     max_atlas: u32,

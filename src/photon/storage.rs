@@ -204,10 +204,17 @@ mod tests {
         for _ in 0..10_000 {
             let d = crate::math::sampling::uniform_sphere(rng.next_vec2());
             let back = OctUnit::pack(d).unpack();
-            assert!(back.dot(d) > 1.0 - 1e-8, "{d} -> {back}");
+            // 16 bits per octahedral coordinate with plain rounding: Cigolle et al. (2014)
+            // measure a worst angular error under 1e-4 rad (0.005°) for 2×16-bit octahedral
+            // vectors. (1 − cos of that is below f32's resolution near 1, so the angle is
+            // measured through the cross product.)
+            assert!(
+                back.dot(d) > 0.0 && back.cross(d).length() < 1e-4,
+                "{d} -> {back}"
+            );
         }
         for d in [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z] {
-            assert!(OctUnit::pack(d).unpack().dot(d) > 1.0 - 1e-8);
+            assert!(OctUnit::pack(d).unpack().cross(d).length() < 1e-4);
         }
     }
 }

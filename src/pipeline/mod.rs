@@ -93,7 +93,9 @@ pub struct BakeOptions {
     pub quality: Quality,
     /// Overrides the preset's photon count.
     pub photons: Option<u64>,
-    pub texels_per_unit: f32,
+    /// Light-map density in texels per metre; `None`: [`DEFAULT_TEXELS_PER_UNIT`], lowered
+    /// for large scenes so the atlas holds at most [`TEXEL_BUDGET`] texels of surface.
+    pub texels_per_unit: Option<f32>,
     pub max_atlas: u32,
     pub seed: u64,
     pub indirect: PhotonIndirect,
@@ -108,11 +110,27 @@ impl BakeOptions {
             method: Method::Photon,
             quality: Quality::Default,
             photons: None,
-            texels_per_unit: DEFAULT_TEXELS_PER_UNIT,
+            texels_per_unit: None,
             max_atlas: 4096,
             seed: 1,
             indirect: PhotonIndirect::Gather,
         }
+    }
+}
+
+/// Most texels of surface the default density gives a scene (16 M: about four 4096² pages
+/// once packed); larger scenes get a proportionally lower density.
+pub const TEXEL_BUDGET: f64 = 16.0e6;
+
+/// [`DEFAULT_TEXELS_PER_UNIT`], or less where the scene's surface would exceed
+/// [`TEXEL_BUDGET`] texels at that density.
+pub fn default_density(scene: &Scene) -> f32 {
+    let area: f64 = scene.triangles.iter().map(|t| t.area() as f64).sum();
+    let at_default = area * (DEFAULT_TEXELS_PER_UNIT as f64).powi(2);
+    if at_default <= TEXEL_BUDGET {
+        DEFAULT_TEXELS_PER_UNIT
+    } else {
+        (TEXEL_BUDGET / area).sqrt() as f32
     }
 }
 
@@ -152,9 +170,18 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
     }
     let dir = OutputDir::create(&out).map_err(|e| Error::output(&out, e))?;
 
+    let texels_per_unit = opts
+        .texels_per_unit
+        .unwrap_or_else(|| default_density(&scene));
+    if texels_per_unit < DEFAULT_TEXELS_PER_UNIT && opts.texels_per_unit.is_none() {
+        progress.note(&format!(
+            "large scene: light-map density lowered to {texels_per_unit:.3} texels/m \
+             (at most {TEXEL_BUDGET} texels of surface; set --texels-per-unit to override)"
+        ));
+    }
     let stage = progress.stage("atlas", 0);
     let atlas_settings = AtlasSettings {
-        texels_per_unit: opts.texels_per_unit,
+        texels_per_unit,
         max_size: opts.max_atlas,
         ..AtlasSettings::default()
     };
@@ -181,7 +208,7 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
             "width": scene_atlas.atlas.width,
             "height": scene_atlas.atlas.height,
             "pages": scene_atlas.atlas.pages,
-            "texels_per_unit": opts.texels_per_unit,
+            "texels_per_unit": texels_per_unit,
             "max_size": opts.max_atlas,
             "covered_texels": covered,
             "coverage": covered as f64 / layout.texel_count().max(1) as f64,

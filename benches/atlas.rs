@@ -152,6 +152,10 @@ fn cornell(c: &mut Criterion) {
             b.iter(|| rasterize(&atlas, &geometry, spt, &probe))
         });
     }
+    // The same without the brute-force probe's cost (36 triangles a ray).
+    group.bench_function("rasterise_no_probe_hits/4", |b| {
+        b.iter(|| rasterize(&atlas, &geometry, 4, &no_hit))
+    });
     group.finish();
 }
 

@@ -864,19 +864,21 @@ fn dilation_fills_the_padding_for_bilinear_lookups() {
         })
         .collect();
     dilate(atlas.width, atlas.height, &mut pixels, atlas.padding);
-    for t in 0..layout.texel_count() {
+    let reach = atlas.padding as usize;
+    for (t, pixel) in pixels.iter().enumerate() {
         if layout.is_covered(t) {
-            assert_eq!(pixels[t], colour(t));
+            assert_eq!(*pixel, colour(t));
             continue;
         }
-        assert_eq!(pixels[t][3], 0.0, "filled texels keep alpha 0");
+        assert_eq!(pixel[3], 0.0, "filled texels keep alpha 0");
         let (x, y) = (t % w, t / w);
-        let near = (y.saturating_sub(2)..(y + 3).min(h)).any(|ny| {
-            (x.saturating_sub(2)..(x + 3).min(w)).any(|nx| layout.is_covered(ny * w + nx))
+        let near = (y.saturating_sub(reach)..(y + reach + 1).min(h)).any(|ny| {
+            (x.saturating_sub(reach)..(x + reach + 1).min(w))
+                .any(|nx| layout.is_covered(ny * w + nx))
         });
         if near {
             assert!(
-                pixels[t][0] >= 1.0,
+                pixel[0] >= 1.0,
                 "texel ({x}, {y}) within the padding left empty"
             );
         }

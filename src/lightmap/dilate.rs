@@ -22,7 +22,7 @@ pub fn dilate(width: u32, height: u32, pixels: &mut [[f32; 4]], passes: u32) {
         return;
     }
     assert!(
-        pixels.len() % page == 0,
+        pixels.len().is_multiple_of(page),
         "dilate: {} pixels are not whole {width} × {height} pages",
         pixels.len()
     );

@@ -161,6 +161,13 @@ struct Fragment {
     triangle: u32,
 }
 
+/// One texel's result: how many samples it kept and its footprint.
+struct TexelRecord {
+    texel: u64,
+    count: u32,
+    footprint: f32,
+}
+
 /// A triangle with its atlas position (in texels of its page) and world
 /// geometry.
 struct Corners {
@@ -217,7 +224,7 @@ pub fn rasterize(
             start = i;
         }
     }
-    let tasks: Vec<(Vec<(u64, u32, f32)>, Vec<TexelSample>)> = runs
+    let tasks: Vec<(Vec<TexelRecord>, Vec<TexelSample>)> = runs
         .par_chunks(TEXELS_PER_TASK)
         .map(|chunk| {
             let mut texels = Vec::with_capacity(chunk.len());
@@ -228,7 +235,11 @@ pub fn rasterize(
                 let footprint = raster.texel(&fragments[run.clone()], &mut scratch, &mut samples);
                 push_out(&mut samples, first, footprint, probe);
                 let count = (samples.len() - first) as u32;
-                texels.push((fragments[run.start].texel, count, footprint));
+                texels.push(TexelRecord {
+                    texel: fragments[run.start].texel,
+                    count,
+                    footprint,
+                });
             }
             (texels, samples)
         })
@@ -239,10 +250,10 @@ pub fn rasterize(
     let mut footprints = vec![0.0f32; texel_count];
     let mut samples = Vec::with_capacity(tasks.iter().map(|t| t.1.len()).sum());
     for (texels, task_samples) in tasks {
-        for (texel, count, footprint) in texels {
-            counts[texel as usize] = count;
-            if count > 0 {
-                footprints[texel as usize] = footprint;
+        for t in texels {
+            counts[t.texel as usize] = t.count;
+            if t.count > 0 {
+                footprints[t.texel as usize] = t.footprint;
             }
         }
         samples.extend(task_samples);
@@ -351,7 +362,8 @@ impl Raster<'_> {
         let g = &self.instances[i as usize];
         let page = self.atlas.meshes[g.mesh].instances[g.instance].page as u64;
         let uv = self.uv(i, t);
-        if !(signed_area(&uv).abs() > MIN_COVERAGE) {
+        let area = signed_area(&uv).abs();
+        if area.is_nan() || area <= MIN_COVERAGE {
             return;
         }
         let (w, h) = (self.atlas.width, self.atlas.height);

@@ -377,7 +377,7 @@ impl Raster<'_> {
         for y in span(lo.y, hi.y, h) {
             for x in span(lo.x, hi.x, w) {
                 let cell = DVec2::new(x as f64, y as f64);
-                if clip(&uv, cell, cell + 1.0).area > MIN_COVERAGE {
+                if coverage(&uv, cell, cell + 1.0).area > MIN_COVERAGE {
                     out.push(Fragment {
                         texel: (page * h as u64 + y as u64) * w as u64 + x as u64,
                         instance: i,
@@ -427,7 +427,7 @@ impl Raster<'_> {
                     let mut total = 0.0;
                     let mut best: Option<(usize, Piece)> = None;
                     for (n, c) in scratch.iter().enumerate() {
-                        let piece = clip(&c.uv, lo, lo + step);
+                        let piece = coverage(&c.uv, lo, lo + step);
                         total += piece.area;
                         if best.is_none_or(|(_, b)| piece.area > b.area) {
                             best = Some((n, piece));
@@ -517,6 +517,27 @@ fn inside(t: &[DVec2; 3], p: DVec2) -> bool {
     e.iter().all(|&x| x >= 0.0) || e.iter().all(|&x| x <= 0.0)
 }
 
+/// The part of triangle `t` inside the rectangle `[lo, hi]`: the whole
+/// rectangle when its corners all lie in the triangle, else clipped.
+fn coverage(t: &[DVec2; 3], lo: DVec2, hi: DVec2) -> Piece {
+    let (t_lo, t_hi) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
+    if t_hi.x <= lo.x || t_hi.y <= lo.y || t_lo.x >= hi.x || t_lo.y >= hi.y {
+        return Piece {
+            area: 0.0,
+            centroid: lo,
+        };
+    }
+    let corners = [lo, DVec2::new(hi.x, lo.y), DVec2::new(lo.x, hi.y), hi];
+    if corners.iter().all(|&p| inside(t, p)) {
+        let size = hi - lo;
+        return Piece {
+            area: size.x * size.y,
+            centroid: (lo + hi) * 0.5,
+        };
+    }
+    clip(t, lo, hi)
+}
+
 /// Triangle `t` clipped to the rectangle `[lo, hi]` (Sutherland–Hodgman).
 fn clip(t: &[DVec2; 3], lo: DVec2, hi: DVec2) -> Piece {
     let mut a = [DVec2::ZERO; 8];
@@ -594,15 +615,25 @@ fn push_out(samples: &mut Vec<TexelSample>, first: usize, footprint: f32, probe:
 /// back face the tangent-plane rays hit, or `None` if its normal-offset point
 /// lies inside geometry.
 fn pushed(mut p: Vec3, n: Vec3, footprint: f32, probe: &RayProbeFn) -> Option<Vec3> {
-    const DIRECTIONS: usize = 8;
+    // Eight directions 45° apart in the tangent plane, as (cos, sin).
+    const H: f32 = std::f32::consts::FRAC_1_SQRT_2;
+    const DIRECTIONS: [(f32, f32); 8] = [
+        (1.0, 0.0),
+        (H, H),
+        (0.0, 1.0),
+        (-H, H),
+        (-1.0, 0.0),
+        (-H, -H),
+        (0.0, -1.0),
+        (H, -H),
+    ];
     let (t1, t2) = n.any_orthonormal_pair();
     let lift = ORIGIN_LIFT * footprint;
     for _ in 0..PUSH_ROUNDS {
         let origin = p + n * lift;
         let mut nearest: Option<(Vec3, RayProbe)> = None;
-        for k in 0..DIRECTIONS {
-            let angle = k as f32 * std::f32::consts::TAU / DIRECTIONS as f32;
-            let dir = t1 * angle.cos() + t2 * angle.sin();
+        for (c, s) in DIRECTIONS {
+            let dir = t1 * c + t2 * s;
             if let Some(hit) = probe(origin, dir, TANGENT_REACH * footprint) {
                 if dir.dot(hit.normal) > 0.0 && nearest.is_none_or(|(_, b)| hit.t < b.t) {
                     nearest = Some((dir, hit));

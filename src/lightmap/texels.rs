@@ -161,6 +161,13 @@ struct Fragment {
     triangle: u32,
 }
 
+/// One texel's result: how many samples it kept and its footprint.
+struct TexelRecord {
+    texel: u64,
+    count: u32,
+    footprint: f32,
+}
+
 /// A triangle with its atlas position (in texels of its page) and world
 /// geometry.
 struct Corners {
@@ -217,8 +224,7 @@ pub fn rasterize(
             start = i;
         }
     }
-    type Task = (Vec<(u64, u32, f32)>, Vec<TexelSample>);
-    let tasks: Vec<Task> = runs
+    let tasks: Vec<(Vec<TexelRecord>, Vec<TexelSample>)> = runs
         .par_chunks(TEXELS_PER_TASK)
         .map(|chunk| {
             let mut texels = Vec::with_capacity(chunk.len());
@@ -229,7 +235,11 @@ pub fn rasterize(
                 let footprint = raster.texel(&fragments[run.clone()], &mut scratch, &mut samples);
                 push_out(&mut samples, first, footprint, probe);
                 let count = (samples.len() - first) as u32;
-                texels.push((fragments[run.start].texel, count, footprint));
+                texels.push(TexelRecord {
+                    texel: fragments[run.start].texel,
+                    count,
+                    footprint,
+                });
             }
             (texels, samples)
         })
@@ -240,10 +250,10 @@ pub fn rasterize(
     let mut footprints = vec![0.0f32; texel_count];
     let mut samples = Vec::with_capacity(tasks.iter().map(|t| t.1.len()).sum());
     for (texels, task_samples) in tasks {
-        for (texel, count, footprint) in texels {
-            counts[texel as usize] = count;
-            if count > 0 {
-                footprints[texel as usize] = footprint;
+        for t in texels {
+            counts[t.texel as usize] = t.count;
+            if t.count > 0 {
+                footprints[t.texel as usize] = t.footprint;
             }
         }
         samples.extend(task_samples);
@@ -352,8 +362,8 @@ impl Raster<'_> {
         let g = &self.instances[i as usize];
         let page = self.atlas.meshes[g.mesh].instances[g.instance].page as u64;
         let uv = self.uv(i, t);
-        // Also rejects NaN areas.
-        if signed_area(&uv).abs().partial_cmp(&MIN_COVERAGE) != Some(std::cmp::Ordering::Greater) {
+        let area = signed_area(&uv).abs();
+        if area.is_nan() || area <= MIN_COVERAGE {
             return;
         }
         let (w, h) = (self.atlas.width, self.atlas.height);
@@ -367,7 +377,7 @@ impl Raster<'_> {
         for y in span(lo.y, hi.y, h) {
             for x in span(lo.x, hi.x, w) {
                 let cell = DVec2::new(x as f64, y as f64);
-                if clip(&uv, cell, cell + 1.0).area > MIN_COVERAGE {
+                if coverage(&uv, cell, cell + 1.0).area > MIN_COVERAGE {
                     out.push(Fragment {
                         texel: (page * h as u64 + y as u64) * w as u64 + x as u64,
                         instance: i,
@@ -417,7 +427,7 @@ impl Raster<'_> {
                     let mut total = 0.0;
                     let mut best: Option<(usize, Piece)> = None;
                     for (n, c) in scratch.iter().enumerate() {
-                        let piece = clip(&c.uv, lo, lo + step);
+                        let piece = coverage(&c.uv, lo, lo + step);
                         total += piece.area;
                         if best.is_none_or(|(_, b)| piece.area > b.area) {
                             best = Some((n, piece));
@@ -507,6 +517,27 @@ fn inside(t: &[DVec2; 3], p: DVec2) -> bool {
     e.iter().all(|&x| x >= 0.0) || e.iter().all(|&x| x <= 0.0)
 }
 
+/// The part of triangle `t` inside the rectangle `[lo, hi]`: the whole
+/// rectangle when its corners all lie in the triangle, else clipped.
+fn coverage(t: &[DVec2; 3], lo: DVec2, hi: DVec2) -> Piece {
+    let (t_lo, t_hi) = (t[0].min(t[1]).min(t[2]), t[0].max(t[1]).max(t[2]));
+    if t_hi.x <= lo.x || t_hi.y <= lo.y || t_lo.x >= hi.x || t_lo.y >= hi.y {
+        return Piece {
+            area: 0.0,
+            centroid: lo,
+        };
+    }
+    let corners = [lo, DVec2::new(hi.x, lo.y), DVec2::new(lo.x, hi.y), hi];
+    if corners.iter().all(|&p| inside(t, p)) {
+        let size = hi - lo;
+        return Piece {
+            area: size.x * size.y,
+            centroid: (lo + hi) * 0.5,
+        };
+    }
+    clip(t, lo, hi)
+}
+
 /// Triangle `t` clipped to the rectangle `[lo, hi]` (Sutherland–Hodgman).
 fn clip(t: &[DVec2; 3], lo: DVec2, hi: DVec2) -> Piece {
     let mut a = [DVec2::ZERO; 8];
@@ -584,15 +615,25 @@ fn push_out(samples: &mut Vec<TexelSample>, first: usize, footprint: f32, probe:
 /// back face the tangent-plane rays hit, or `None` if its normal-offset point
 /// lies inside geometry.
 fn pushed(mut p: Vec3, n: Vec3, footprint: f32, probe: &RayProbeFn) -> Option<Vec3> {
-    const DIRECTIONS: usize = 8;
+    // Eight directions 45° apart in the tangent plane, as (cos, sin).
+    const H: f32 = std::f32::consts::FRAC_1_SQRT_2;
+    const DIRECTIONS: [(f32, f32); 8] = [
+        (1.0, 0.0),
+        (H, H),
+        (0.0, 1.0),
+        (-H, H),
+        (-1.0, 0.0),
+        (-H, -H),
+        (0.0, -1.0),
+        (H, -H),
+    ];
     let (t1, t2) = n.any_orthonormal_pair();
     let lift = ORIGIN_LIFT * footprint;
     for _ in 0..PUSH_ROUNDS {
         let origin = p + n * lift;
         let mut nearest: Option<(Vec3, RayProbe)> = None;
-        for k in 0..DIRECTIONS {
-            let angle = k as f32 * std::f32::consts::TAU / DIRECTIONS as f32;
-            let dir = t1 * angle.cos() + t2 * angle.sin();
+        for (c, s) in DIRECTIONS {
+            let dir = t1 * c + t2 * s;
             if let Some(hit) = probe(origin, dir, TANGENT_REACH * footprint) {
                 if dir.dot(hit.normal) > 0.0 && nearest.is_none_or(|(_, b)| hit.t < b.t) {
                     nearest = Some((dir, hit));

@@ -114,6 +114,12 @@ struct BakeArgs {
     /// Effort preset (photons, gather rays, shadow samples, texel samples).
     #[arg(long, value_enum, default_value_t = Quality::Default)]
     quality: Quality,
+    /// Radiosity patch size in metres.
+    #[arg(long, default_value_t = 0.05)]
+    patch_size: f32,
+    /// Radiosity hemicube resolution (cells per side of the top face).
+    #[arg(long, default_value_t = 128)]
+    hemicube: usize,
     /// Indirect light: final gathering, or the photon density estimate (fast preview).
     #[arg(long, value_enum, default_value_t = PhotonIndirect::Gather)]
     indirect: PhotonIndirect,
@@ -159,6 +165,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 max_atlas: args.max_atlas,
                 seed: args.seed,
                 indirect: args.indirect,
+                patch_size: args.patch_size,
+                hemicube: args.hemicube,
                 ..BakeOptions::new(args.scene)
             };
             let mut progress = Progress::new(cli.quiet);

@@ -99,6 +99,9 @@ pub struct BakeOptions {
     pub max_atlas: u32,
     pub seed: u64,
     pub indirect: PhotonIndirect,
+    /// Radiosity patch size (m) and hemicube resolution (cells per side).
+    pub patch_size: f32,
+    pub hemicube: usize,
 }
 
 impl BakeOptions {
@@ -114,6 +117,8 @@ impl BakeOptions {
             max_atlas: 4096,
             seed: 1,
             indirect: PhotonIndirect::Gather,
+            patch_size: crate::radiosity::RadiositySettings::default().patch_size,
+            hemicube: crate::radiosity::RadiositySettings::default().hemicube_resolution,
         }
     }
 }
@@ -265,7 +270,7 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
 
     if matches!(opts.method, Method::Radiosity | Method::Both) {
         let (lightmap, stats, radiosity_report) =
-            radiosity_lightmap(&scene, &layout, &bake_settings, progress)?;
+            radiosity_lightmap(&scene, &layout, opts, &bake_settings, progress)?;
         report["radiosity"] = radiosity_report;
         report["radiosity"]["bake"] = json!(stats);
         maps_written.push(("radiosity", lightmap));
@@ -305,11 +310,14 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
 fn radiosity_lightmap(
     scene: &Scene,
     layout: &crate::lightmap::TexelLayout,
+    opts: &BakeOptions,
     bake_settings: &BakeSettings,
     progress: &mut Progress,
 ) -> Result<(Lightmap, BakeStats, serde_json::Value)> {
     let settings = crate::radiosity::RadiositySettings {
         seed: bake_settings.seed,
+        patch_size: opts.patch_size,
+        hemicube_resolution: opts.hemicube,
         ..crate::radiosity::RadiositySettings::default()
     };
     let stage = progress.stage("radiosity", 0);

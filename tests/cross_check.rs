@@ -1,0 +1,95 @@
+//! Whole-pipeline cross-checks on the shipped Cornell box: photon-mapped and radiosity light
+//! maps agree per wall, and rendering with the baked maps agrees with the path tracer.
+
+use kiln::pipeline::{
+    run_bake, run_render, BakeOptions, Method, Progress, Quality, RenderIndirect, RenderOptions,
+};
+use std::path::{Path, PathBuf};
+
+fn cornell() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.gltf")
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("kiln-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+#[test]
+fn photon_and_radiosity_agree_per_wall() {
+    let out = temp_dir("cross-check");
+    let opts = BakeOptions {
+        out: Some(out.clone()),
+        method: Method::Both,
+        quality: Quality::Preview,
+        texels_per_unit: Some(60.0),
+        patch_size: 0.08,
+        hemicube: 64,
+        ..BakeOptions::new(cornell())
+    };
+    run_bake(&opts, &mut Progress::new(true)).unwrap();
+    let text = std::fs::read_to_string(out.join("compare/summary.json")).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(&text).unwrap();
+    // The issue's bar: mean total irradiance per wall within 5%. Both estimates are far less
+    // noisy than that over a whole wall (thousands of texels), so a miss is a real error.
+    for wall in ["floor", "ceiling", "back_wall", "left_wall", "right_wall"] {
+        let ratio = summary["total"]["by_mesh"][format!("mesh \"{wall}\"")]["mean_ratio"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{wall} missing from {summary}"));
+        assert!(
+            (ratio - 1.0).abs() < 0.05,
+            "{wall}: photon / radiosity = {ratio}"
+        );
+    }
+    std::fs::remove_dir_all(&out).unwrap();
+}
+
+#[test]
+fn lightmap_render_agrees_with_the_path_tracer() {
+    let baked = temp_dir("render-check");
+    let bake = BakeOptions {
+        out: Some(baked.clone()),
+        quality: Quality::Preview,
+        texels_per_unit: Some(120.0),
+        ..BakeOptions::new(cornell())
+    };
+    run_bake(&bake, &mut Progress::new(true)).unwrap();
+    let render = |indirect, spp| {
+        let out = baked.join(format!("{indirect:?}.exr"));
+        run_render(
+            &RenderOptions {
+                scene: cornell(),
+                lightmaps: Some(baked.clone()),
+                camera: 0,
+                width: 48,
+                height: 48,
+                spp,
+                out: Some(out.clone()),
+                indirect,
+                seed: 3,
+                photons: 0,
+            },
+            &mut Progress::new(true),
+        )
+        .unwrap();
+        kiln::output::read_exr(&out).unwrap()
+    };
+    let mapped = render(RenderIndirect::Lightmap, 16);
+    let path = render(RenderIndirect::Path, 512);
+    let mean = |img: &kiln::output::RgbaImage| {
+        img.pixels
+            .iter()
+            .map(|p| (p[0] + p[1] + p[2]) as f64 / 3.0)
+            .sum::<f64>()
+            / img.pixels.len() as f64
+    };
+    // The path tracer's image mean over 48² pixels × 512 paths has a relative standard error
+    // well under 0.5% here; the 2% bar of the issue is what remains for the bake's bias.
+    let (m, p) = (mean(&mapped), mean(&path));
+    assert!(
+        (m / p - 1.0).abs() < 0.02,
+        "light-mapped mean {m} vs path-traced {p}"
+    );
+    std::fs::remove_dir_all(&baked).unwrap();
+}

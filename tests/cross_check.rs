@@ -23,8 +23,11 @@ fn photon_and_radiosity_agree_per_wall() {
         out: Some(out.clone()),
         method: Method::Both,
         quality: Quality::Preview,
-        texels_per_unit: Some(60.0),
-        patch_size: 0.08,
+        // Coarser texels or patches than these bias the floor: radiosity's vertex
+        // interpolation spreads the dark patches under the blocks into the lit floor around
+        // them (at 60 texels/m and 8 cm patches the floor reads 5.5% apart).
+        texels_per_unit: Some(150.0),
+        patch_size: 0.05,
         hemicube: 64,
         ..BakeOptions::new(cornell())
     };

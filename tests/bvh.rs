@@ -262,7 +262,7 @@ fn assert_no_self_hits(scale: f32, offset: Vec3, seed: u64) {
             continue;
         }
         for _ in 0..20 {
-            let (b1, b2) = Triangle::sample_uniform(rng.vec2());
+            let (b1, b2) = kiln::math::sampling::uniform_triangle(rng.vec2());
             let side = if rng.f32() < 0.5 { n } else { -n };
             let w = if rng.f32() < 0.2 {
                 // Grazing: almost in the plane.
@@ -308,8 +308,8 @@ fn shadow_segments_between_surfaces_are_clear() {
         };
         let bvh = Bvh::build(&[a, b]);
         for _ in 0..20_000 {
-            let (a1, a2) = Triangle::sample_uniform(rng.vec2());
-            let (c1, c2) = Triangle::sample_uniform(rng.vec2());
+            let (a1, a2) = kiln::math::sampling::uniform_triangle(rng.vec2());
+            let (c1, c2) = kiln::math::sampling::uniform_triangle(rng.vec2());
             let pa = a.surface_point(a1, a2);
             let pb = b.surface_point(c1, c2);
             let (ray, t_max) = pa.spawn_segment(a.normal(), pb.p, pb.error, b.normal());
@@ -452,10 +452,10 @@ fn bounds_cover_hittable_triangles() {
 fn uniform_samples_stay_in_the_triangle() {
     let mut rng = Rng::new(3);
     for _ in 0..10_000 {
-        let (b1, b2) = Triangle::sample_uniform(rng.vec2());
+        let (b1, b2) = kiln::math::sampling::uniform_triangle(rng.vec2());
         assert!(b1 >= 0.0 && b2 >= 0.0 && b1 + b2 <= 1.0);
     }
-    let (b1, b2) = Triangle::sample_uniform(Vec2::new(0.999_999, 0.0));
+    let (b1, b2) = kiln::math::sampling::uniform_triangle(Vec2::new(0.999_999, 0.0));
     assert!(b1 + b2 <= 1.0);
 }
 
@@ -494,7 +494,7 @@ proptest! {
         let tri = Triangle { v0: (v[0] + offset) * scale, v1: (v[1] + offset) * scale, v2: (v[2] + offset) * scale };
         let n = tri.normal();
         prop_assume!(n != Vec3::ZERO && well_shaped(&tri));
-        let (b1, b2) = Triangle::sample_uniform(Vec2::new(u.0, u.1));
+        let (b1, b2) = kiln::math::sampling::uniform_triangle(Vec2::new(u.0, u.1));
         let ray = tri.surface_point(b1, b2).spawn_ray(n, w.normalize());
         prop_assert!(tri.intersect(&ray, f32::INFINITY).is_none());
         prop_assert!(Bvh::build(&[tri]).closest_hit(&ray, f32::INFINITY).is_none());

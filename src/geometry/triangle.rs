@@ -1,7 +1,7 @@
 //! Triangles: area, normal, sampling, interpolated surface points with error bounds, and the
 //! ray/triangle test shared by the BVH leaves and brute-force checks.
 
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 
 use super::lanes::{Lane, V3};
 use super::ray::Ray;
@@ -58,21 +58,6 @@ impl Triangle {
             return (0.0, 0.0);
         }
         ((d22 * d1 - d12 * d2) / det, (d11 * d2 - d12 * d1) / det)
-    }
-
-    /// Uniform area sample from u in [0,1)^2, returning barycentrics (b1, b2).
-    ///
-    /// The low-distortion square-to-triangle map of Heitz (2019), as in pbrt-v4's
-    /// `SampleUniformTriangle`; its pdf is `1 / area` over the triangle.
-    pub fn sample_uniform(u: Vec2) -> (f32, f32) {
-        let (b0, b1) = if u.x < u.y {
-            let b0 = u.x / 2.0;
-            (b0, u.y - b0)
-        } else {
-            let b1 = u.y / 2.0;
-            (u.x - b1, b1)
-        };
-        (b1, 1.0 - b0 - b1)
     }
 
     /// Whether the ray hits this triangle at 0 < t < `t_max`: the distance and the

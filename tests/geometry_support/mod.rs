@@ -364,7 +364,7 @@ pub fn bounce_rays(triangles: &[Triangle], count: usize, seed: u64) -> Vec<Ray> 
         if n == Vec3::ZERO {
             continue;
         }
-        let (b1, b2) = Triangle::sample_uniform(rng.vec2());
+        let (b1, b2) = kiln::math::sampling::uniform_triangle(rng.vec2());
         let w = rng.cosine_about(n);
         rays.push(tri.surface_point(b1, b2).spawn_ray(n, w));
     }

@@ -131,6 +131,13 @@ impl TexelLayout {
 /// Pieces smaller than this (in texels²) do not count as coverage: triangles
 /// only touching a texel's edge or corner leave it alone.
 const MIN_COVERAGE: f64 = 1e-6;
+/// A triangle that reaches less than this far (in texels) into a texel only grazes it and
+/// gives it no fragment. A chart whose side is a whole number of texels otherwise covers the
+/// next texel row with a sliver a few ulps wide, whose samples then lie on the chart's edge
+/// itself; where that edge meets another surface (a floor meeting a wall), a point on it sees
+/// the wall edge-on, missing its half of the hemisphere (direct light 10–36 % low in a furnace
+/// box), and the irradiance cache spreads the gathers made there to the texels around.
+const GRAZE: f64 = 1e-4;
 /// Tangent rays reach this many texel footprints: a texel and half of its
 /// neighbours, the region bilinear filtering mixes.
 const TANGENT_REACH: f32 = 1.5;
@@ -365,7 +372,9 @@ impl Raster<'_> {
         for y in span(lo.y, hi.y, h) {
             for x in span(lo.x, hi.x, w) {
                 let cell = DVec2::new(x as f64, y as f64);
-                if clip(&uv, cell, cell + 1.0).area > MIN_COVERAGE {
+                if clip(&uv, cell, cell + 1.0).area > MIN_COVERAGE
+                    && clip(&uv, cell + GRAZE, cell + (1.0 - GRAZE)).area > 0.0
+                {
                     out.push(Fragment {
                         texel: (page * h as u64 + y as u64) * w as u64 + x as u64,
                         instance: i,

@@ -68,6 +68,76 @@ pub fn uniform_triangle(u: Vec2) -> (f32, f32) {
     (b1, 1.0 - b0 - b1)
 }
 
+/// A direction uniform in solid angle over the spherical triangle that the triangle
+/// `v` subtends at `p` (Arvo 1995, as in pbrt-v4's `SampleSphericalTriangle`): returns the
+/// barycentrics (b1, b2) of the triangle point it reaches and the solid angle Ω in sr (the
+/// pdf is 1/Ω). `None` when the triangle subtends no solid angle (`p` in its plane).
+pub fn spherical_triangle(v: [Vec3; 3], p: Vec3, u: Vec2) -> Option<((f32, f32), f32)> {
+    use glam::DVec3;
+    let p = p.as_dvec3();
+    let [v0, v1, v2] = v.map(|x| x.as_dvec3());
+    let (a, b, c) = (
+        (v0 - p).try_normalize()?,
+        (v1 - p).try_normalize()?,
+        (v2 - p).try_normalize()?,
+    );
+    let (n_ab, n_bc, n_ca) = (
+        a.cross(b).try_normalize()?,
+        b.cross(c).try_normalize()?,
+        c.cross(a).try_normalize()?,
+    );
+    // The angle between unit vectors, accurate near 0 and π.
+    let angle = |x: DVec3, y: DVec3| {
+        if x.dot(y) < 0.0 {
+            std::f64::consts::PI - 2.0 * ((x + y).length() / 2.0).min(1.0).asin()
+        } else {
+            2.0 * ((y - x).length() / 2.0).min(1.0).asin()
+        }
+    };
+    // The spherical triangle's angles; its area is their excess over π.
+    let alpha = angle(n_ab, -n_ca);
+    let beta = angle(n_bc, -n_ab);
+    let gamma = angle(n_ca, -n_bc);
+    let a_pi = alpha + beta + gamma;
+    let solid_angle = a_pi - std::f64::consts::PI;
+    if solid_angle <= 0.0 {
+        return None;
+    }
+    // The sub-triangle of area u.x·Ω: where its third vertex c' lies on the arc from a to c.
+    let ap_pi = std::f64::consts::PI + u.x as f64 * solid_angle;
+    let (sin_alpha, cos_alpha) = alpha.sin_cos();
+    let sin_phi = ap_pi.sin() * cos_alpha - ap_pi.cos() * sin_alpha;
+    let cos_phi = ap_pi.cos() * cos_alpha + ap_pi.sin() * sin_alpha;
+    let k1 = cos_phi + cos_alpha;
+    let k2 = sin_phi - sin_alpha * a.dot(b);
+    let cos_bp = ((k2 + (k2 * cos_phi - k1 * sin_phi) * cos_alpha)
+        / ((k2 * sin_phi + k1 * cos_phi) * sin_alpha))
+        .clamp(-1.0, 1.0);
+    let sin_bp = (1.0 - cos_bp * cos_bp).max(0.0).sqrt();
+    let cp = cos_bp * a + sin_bp * (c - c.dot(a) * a).try_normalize()?;
+    // A direction on the arc from b to c', uniform in the sub-triangle's area.
+    let cos_theta = 1.0 - u.y as f64 * (1.0 - cp.dot(b));
+    let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+    let w = cos_theta * b + sin_theta * (cp - cp.dot(b) * b).try_normalize()?;
+    // Where the direction meets the triangle (Möller–Trumbore from p along w).
+    let (e1, e2) = (v1 - v0, v2 - v0);
+    let s1 = w.cross(e2);
+    let divisor = s1.dot(e1);
+    if divisor == 0.0 {
+        return None;
+    }
+    let s = p - v0;
+    let b1 = (s.dot(s1) / divisor).clamp(0.0, 1.0);
+    let b2 = (w.dot(s.cross(e1)) / divisor).clamp(0.0, 1.0);
+    let sum = b1 + b2;
+    let (b1, b2) = if sum > 1.0 {
+        (b1 / sum, b2 / sum)
+    } else {
+        (b1, b2)
+    };
+    Some(((b1 as f32, b2 as f32), solid_angle as f32))
+}
+
 /// The `index`-th point of Roberts' R2 sequence, a 2-D low-discrepancy sequence, rotated
 /// toroidally by `shift` (Cranley-Patterson) so that independent streams stay unbiased.
 pub fn r2(index: u32, shift: Vec2) -> Vec2 {

@@ -274,45 +274,87 @@ impl Tracer<'_> {
     }
 }
 
-/// Roberts' R₅ sequence (the 5-D generalisation of the golden-ratio sequence) in 0.64 fixed
-/// point, rotated by a seed-dependent shift: point `i` gives photon `i` its light choice,
-/// position and direction, so every light's photons are spread evenly over its surface and
-/// directions.
+/// The Halton sequence in bases 2, 3, 5, 7, 11, rotated by a seed-dependent shift (mod 1):
+/// point `i` gives photon `i` its light choice, position and direction, so every light's
+/// photons are spread evenly over its surface and directions.
+///
+/// Halton rather than a Kronecker (R₅) sequence: the position pair must be even in two
+/// dimensions on its own, at the scale of a photon-map estimate. The R₅ sequence's projection
+/// onto its second and third dimensions puts 400 000 photons on lines about 1/200 of the light's
+/// extent apart with empty bands between, so a 50-photon caustic estimate under a glass slab
+/// lit by a directional light swung between 0.1 and 2.5 times the true irradiance. Halton's
+/// pairs (3, 5) and (7, 11) have no such bands.
 struct EmissionSequence {
-    alpha: [u64; EMISSION_DIMS],
-    shift: [u64; EMISSION_DIMS],
+    shift: [f64; EMISSION_DIMS],
 }
+
+/// The first five primes: one radical-inverse base per dimension.
+const BASES: [u64; EMISSION_DIMS] = [2, 3, 5, 7, 11];
 
 impl EmissionSequence {
     fn new(seed: u64) -> EmissionSequence {
-        // φ₅ is the positive root of x⁶ = x + 1; αⱼ = φ₅^−(j+1).
-        let mut phi = 1.5f64;
-        for _ in 0..64 {
-            phi = (1.0 + phi).powf(1.0 / (EMISSION_DIMS as f64 + 1.0));
-        }
-        let mut alpha = [0u64; EMISSION_DIMS];
-        let mut a = 1.0;
-        for aj in &mut alpha {
-            a /= phi;
-            *aj = (a * 2f64.powi(64)) as u64;
-        }
         let key = mix64(seed ^ 0x5eed_0f_5e9);
-        let shift = std::array::from_fn(|j| mix64(key.wrapping_add(j as u64 + 1)));
-        EmissionSequence { alpha, shift }
+        let shift = std::array::from_fn(|j| {
+            (mix64(key.wrapping_add(j as u64 + 1)) >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+        });
+        EmissionSequence { shift }
     }
 
     /// Point `i` in [0,1)⁵.
     fn point(&self, i: u64) -> [f32; EMISSION_DIMS] {
         std::array::from_fn(|j| {
-            let x = self.alpha[j].wrapping_mul(i).wrapping_add(self.shift[j]);
-            ((x >> 40) as f32 * (1.0 / (1u64 << 24) as f32)).min(sampling::ONE_MINUS_EPSILON)
+            let x = (radical_inverse(BASES[j], i) + self.shift[j]).fract();
+            (x as f32).min(sampling::ONE_MINUS_EPSILON)
         })
     }
+}
+
+/// The digits of `i` in base `base` mirrored about the radix point: Σ dₖ·base^−(k+1).
+fn radical_inverse(base: u64, mut i: u64) -> f64 {
+    let inv = 1.0 / base as f64;
+    let (mut reversed, mut scale) = (0.0f64, inv);
+    while i > 0 {
+        reversed += (i % base) as f64 * scale;
+        i /= base;
+        scale *= inv;
+    }
+    reversed
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The position pair alone is even at a fine scale: every cell of a 32×32 grid over
+    /// dimensions 1 and 2 holds its 64 of 2¹⁶ points to within half (a Kronecker sequence's
+    /// banded projection leaves cells empty).
+    #[test]
+    fn emission_positions_have_no_bands() {
+        let s = EmissionSequence::new(3);
+        let (n, cells) = (1u64 << 16, 32usize);
+        let mut counts = vec![0u32; cells * cells];
+        for i in 0..n {
+            let p = s.point(i);
+            let (x, y) = (
+                (p[1] * cells as f32) as usize,
+                (p[2] * cells as f32) as usize,
+            );
+            counts[y * cells + x] += 1;
+        }
+        let expected = n as f64 / (cells * cells) as f64;
+        assert!(
+            counts
+                .iter()
+                .all(|&c| (c as f64 - expected).abs() < 0.5 * expected),
+            "{counts:?}"
+        );
+    }
+
+    #[test]
+    fn radical_inverse_mirrors_digits() {
+        assert_eq!(radical_inverse(2, 0b1011), 0.8125);
+        assert!((radical_inverse(3, 5) - 7.0 / 9.0).abs() < 1e-15);
+    }
 
     /// The sequence fills [0,1)⁵ evenly: every one of the 2⁵ half-boxes gets its share of
     /// 2¹⁵ points within a low-discrepancy margin.

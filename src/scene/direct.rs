@@ -1,8 +1,9 @@
 //! Direct light by explicit shadow rays: the irradiance arriving at a surface point straight
 //! from the light sources. Punctual and directional lights are evaluated exactly (one shadow
-//! ray each); emissive triangles are sampled by area, stratified over all of them together in
-//! proportion to their power. Dielectrics block shadow rays: light through glass arrives as
-//! caustics (photon maps, or the renderer's specular paths), never as direct light.
+//! ray each); emissive triangles are sampled in the solid angle they subtend, stratified over
+//! all of them together in proportion to their power. Dielectrics block shadow rays: light
+//! through glass arrives as caustics (photon maps, or the renderer's specular paths), never as
+//! direct light.
 
 use super::Scene;
 use crate::geometry::SurfacePosition;
@@ -50,7 +51,9 @@ impl Scene {
                     let pmf = sampler.distribution.pmf(k);
                     let light = &self.lights[sampler.lights[k] as usize];
                     let u = sampling::r2(i, shift);
-                    if let Some(s) = light.sample_incident(at.p, u, sphere, &self.textures) {
+                    if let Some(s) =
+                        light.sample_incident_solid_angle(at.p, u, sphere, &self.textures)
+                    {
                         sum += self.shadowed(at, ng, ns, &s) / pmf;
                     }
                 }

@@ -69,7 +69,7 @@ pub fn options(
     let mut opts = BakeOptions::new(scene.to_path_buf());
     opts.out = Some(out);
     opts.photons = Some(photons);
-    opts.texels_per_unit = texels_per_unit;
+    opts.texels_per_unit = Some(texels_per_unit);
     opts.quality = quality;
     opts.seed = 7;
     opts
@@ -89,7 +89,7 @@ pub fn bake(opts: &BakeOptions) -> Baked {
     let atlas = unwrap(
         &scene,
         &AtlasSettings {
-            texels_per_unit: opts.texels_per_unit,
+            texels_per_unit: opts.texels_per_unit.expect("the tests set a density"),
             max_size: opts.max_atlas,
             ..AtlasSettings::default()
         },

@@ -58,8 +58,8 @@ fn lightmap_render_agrees_with_the_path_tracer() {
         ..BakeOptions::new(cornell())
     };
     run_bake(&bake, &mut Progress::new(true)).unwrap();
-    let render = |indirect, spp| {
-        let out = baked.join(format!("{indirect:?}.exr"));
+    let render = |indirect, spp, seed| {
+        let out = baked.join(format!("{indirect:?}-{seed}.exr"));
         run_render(
             &RenderOptions {
                 scene: cornell(),
@@ -70,7 +70,7 @@ fn lightmap_render_agrees_with_the_path_tracer() {
                 spp,
                 out: Some(out.clone()),
                 indirect,
-                seed: 3,
+                seed,
                 photons: 0,
             },
             &mut Progress::new(true),
@@ -78,8 +78,10 @@ fn lightmap_render_agrees_with_the_path_tracer() {
         .unwrap();
         kiln::output::read_exr(&out).unwrap()
     };
-    let mapped = render(RenderIndirect::Lightmap, 16);
-    let path = render(RenderIndirect::Path, 512);
+    // The light-mapped image at 256 spp is far less noisy than the path tracer at 512.
+    let mapped = render(RenderIndirect::Lightmap, 256, 3);
+    let path = render(RenderIndirect::Path, 512, 3);
+    let path_again = render(RenderIndirect::Path, 512, 4);
     let mean = |img: &kiln::output::RgbaImage| {
         img.pixels
             .iter()
@@ -93,6 +95,28 @@ fn lightmap_render_agrees_with_the_path_tracer() {
     assert!(
         (m / p - 1.0).abs() < 0.02,
         "light-mapped mean {m} vs path-traced {p}"
+    );
+    // Per pixel: the light-mapped image is no further from the path tracer's than a second
+    // path-traced image with another seed is (RMS relative difference, over covered pixels).
+    // E[rms(L, P)²] = σ_L² + σ_P² + bias², E[rms(P, P')²] = 2σ_P²: the check holds while the
+    // light map's per-pixel bias and noise together stay under the path tracer's own noise
+    // (measured: 0.085 against 0.092, with σ_L ≈ 0.017 and σ_P ≈ 0.065).
+    let rms = |a: &kiln::output::RgbaImage, b: &kiln::output::RgbaImage| {
+        let (mut sum, mut n) = (0.0f64, 0);
+        for (p, q) in a.pixels.iter().zip(&b.pixels) {
+            let (x, y) = ((p[0] + p[1] + p[2]) as f64, (q[0] + q[1] + q[2]) as f64);
+            if x + y > 0.0 {
+                sum += ((x - y) / (0.5 * (x + y))).powi(2);
+                n += 1;
+            }
+        }
+        (sum / n as f64).sqrt()
+    };
+    let (mapped_vs_path, path_vs_path) = (rms(&mapped, &path), rms(&path_again, &path));
+    assert!(
+        mapped_vs_path < path_vs_path,
+        "per-pixel RMS relative difference: light map vs path {mapped_vs_path}, path vs path \
+         {path_vs_path}"
     );
     std::fs::remove_dir_all(&baked).unwrap();
 }

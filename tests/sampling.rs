@@ -1,5 +1,5 @@
-//! Every sampling warp is χ²-tested against its claimed pdf, and the discrete distribution
-//! against its weights.
+//! Every sampling warp is χ²-tested against its claimed pdf, the discrete distribution
+//! against its weights, and the sample permutation for being one.
 
 mod common;
 
@@ -143,4 +143,21 @@ fn streams_do_not_depend_on_order() {
         Rng::new(7, Domain::Photon, 3).next_u64(),
         Rng::new(7, Domain::Texel, 3).next_u64()
     );
+}
+
+#[test]
+fn permute_is_a_permutation_that_depends_on_the_seed() {
+    for n in [1u32, 2, 3, 16, 17, 100, 1000] {
+        let mut orders = Vec::new();
+        for seed in [0u32, 1, 0xdead_beef] {
+            let order: Vec<u32> = (0..n).map(|i| sampling::permute(i, n, seed)).collect();
+            let mut sorted = order.clone();
+            sorted.sort_unstable();
+            assert_eq!(sorted, (0..n).collect::<Vec<_>>(), "n {n} seed {seed}");
+            orders.push(order);
+        }
+        if n >= 16 {
+            assert!(orders[0] != orders[1] && orders[1] != orders[2], "n {n}");
+        }
+    }
 }

@@ -149,6 +149,50 @@ pub fn r2(index: u32, shift: Vec2) -> Vec2 {
     Vec2::new((x + shift.x).fract(), (y + shift.y).fract())
 }
 
+/// Element `index` of a pseudo-random permutation of 0..n chosen by `seed` (Kensler's hashed
+/// permutation, "Correlated Multi-Jittered Sampling", 2013). Reordering the points of one
+/// low-discrepancy sequence by permutations with different seeds gives sample dimensions that
+/// are each well stratified over the n samples but not correlated with each other.
+///
+/// # Panics
+/// If `index >= n`.
+pub fn permute(index: u32, n: u32, seed: u32) -> u32 {
+    assert!(index < n, "index {index} outside 0..{n}");
+    // Mask of the bits below n's highest; the hash permutes 0..=mask and cycle-walks into 0..n.
+    let mut mask = n - 1;
+    mask |= mask >> 1;
+    mask |= mask >> 2;
+    mask |= mask >> 4;
+    mask |= mask >> 8;
+    mask |= mask >> 16;
+    let p = seed;
+    let mut i = index;
+    loop {
+        i ^= p;
+        i = i.wrapping_mul(0xe170_893d);
+        i ^= p >> 16;
+        i ^= (i & mask) >> 4;
+        i ^= p >> 8;
+        i = i.wrapping_mul(0x0929_eb3f);
+        i ^= p >> 23;
+        i ^= (i & mask) >> 1;
+        i = i.wrapping_mul(1 | p >> 27);
+        i = i.wrapping_mul(0x6935_fa69);
+        i ^= (i & mask) >> 11;
+        i = i.wrapping_mul(0x74dc_b303);
+        i ^= (i & mask) >> 2;
+        i = i.wrapping_mul(0x9e50_1cc3);
+        i ^= (i & mask) >> 2;
+        i = i.wrapping_mul(0xc860_a3df);
+        i &= mask;
+        i ^= i >> 5;
+        if i < n {
+            break;
+        }
+    }
+    ((i as u64 + p as u64) % n as u64) as u32
+}
+
 /// Stratum `index` of an n×n jittered grid over [0,1)², jittered by `jitter` in [0,1)².
 pub fn stratified(index: u32, n: u32, jitter: Vec2) -> Vec2 {
     let (i, j) = (index % n, (index / n) % n);

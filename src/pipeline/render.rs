@@ -3,6 +3,7 @@
 
 use super::{default_out_dir, unwrap, BakeOptions, Progress};
 use crate::error::{Error, Result};
+use crate::lightmap::bake::Component;
 use crate::lightmap::lookup::LightmapLookup;
 use crate::lightmap::AtlasSettings;
 use crate::math::{Rgb, Rng};
@@ -46,15 +47,6 @@ pub struct RenderOptions {
     pub photons: u64,
 }
 
-/// The baked light map read back as an indirect-irradiance source for the renderer.
-struct BakedIndirect(LightmapLookup);
-
-impl IndirectIrradiance for BakedIndirect {
-    fn indirect_irradiance(&self, hit: &SurfaceHit, _rng: &mut Rng) -> Option<Rgb> {
-        self.0.irradiance(hit.triangle, hit.b1, hit.b2)
-    }
-}
-
 /// Photon-map final gathering at render time.
 struct GatheredIndirect<'a> {
     scene: &'a Scene,
@@ -72,9 +64,18 @@ impl IndirectIrradiance for GatheredIndirect<'_> {
     }
 }
 
-/// Reads the baked indirect light map of `scene` from `dir`, re-deriving the atlas with the
-/// bake's settings (the unwrap is deterministic).
-fn load_lightmap(scene: &Scene, dir: &Path) -> Result<LightmapLookup> {
+/// Reads light map `component` of a bake in `dir` for `scene`, re-deriving the atlas with the
+/// bake's settings (the unwrap is deterministic). `method` is the subfolder, "photon" or
+/// "radiosity"; `None` takes the photon maps where the bake has them, else the radiosity maps.
+///
+/// Errors name the file: a missing or unreadable report or map, or a map whose size is not the
+/// scene's atlas (the scene changed since the bake).
+pub fn load_lightmap(
+    scene: &Scene,
+    dir: &Path,
+    method: Option<&str>,
+    component: Component,
+) -> Result<LightmapLookup> {
     let report_path = dir.join("report.json");
     let text = std::fs::read_to_string(&report_path)
         .map_err(|e| Error::input(&report_path, format!("cannot read: {e}")))?;
@@ -92,11 +93,11 @@ fn load_lightmap(scene: &Scene, dir: &Path) -> Result<LightmapLookup> {
             ..AtlasSettings::default()
         },
     )?;
-    let method = if dir.join("photon/indirect.exr").exists() {
+    let method = method.unwrap_or(if dir.join("photon").is_dir() {
         "photon"
     } else {
         "radiosity"
-    };
+    });
     let mut pixels = Vec::new();
     for page in 0..scene_atlas.atlas.pages {
         let suffix = if page == 0 {
@@ -104,7 +105,9 @@ fn load_lightmap(scene: &Scene, dir: &Path) -> Result<LightmapLookup> {
         } else {
             format!("-{page}")
         };
-        let path = dir.join(method).join(format!("indirect{suffix}.exr"));
+        let path = dir
+            .join(method)
+            .join(format!("{}{suffix}.exr", component.name()));
         let img = output::read_exr(&path).map_err(|e| Error::input(&path, e.to_string()))?;
         if (img.width, img.height) != (scene_atlas.atlas.width, scene_atlas.atlas.height) {
             return Err(Error::input(
@@ -152,7 +155,7 @@ pub fn run_render(opts: &RenderOptions, progress: &mut Progress) -> Result<Vec<P
     let indirect = match opts.indirect {
         RenderIndirect::Lightmap => {
             let stage = progress.stage("light maps", 0);
-            lookup = BakedIndirect(load_lightmap(&scene, &baked)?);
+            lookup = load_lightmap(&scene, &baked, None, Component::Indirect)?;
             progress.finish(stage);
             IndirectMode::Lightmap(&lookup)
         }

@@ -36,6 +36,10 @@ struct PathState {
     /// Product of the weights along the path so far, for Russian roulette.
     throughput: Rgb,
     arrival: Arrival,
+    /// The pixel's stratified sample for choosing a point on an area light, while the path
+    /// has been specular so far (the hits of one pixel's paths are then close together);
+    /// `None` after a diffuse bounce, where the samples come from the path's random stream.
+    light_u: Option<Vec2>,
 }
 
 /// The light-transport estimator shared by every [`IndirectMode`].
@@ -74,12 +78,15 @@ impl<'a> Integrator<'a> {
     }
 
     /// Radiance in W/(m²·sr) arriving at `ray.origin` from direction −`ray.dir` (`ray.dir`
-    /// unit), one sample of the estimator drawn from `rng`. Adds the rays it traces to `rays`.
-    pub fn radiance(&self, ray: &Ray, rng: &mut Rng, rays: &mut u64) -> Rgb {
+    /// unit), one sample of the estimator drawn from `rng` and from `light_u`, a uniform
+    /// sample in [0,1)² for the area-light shadow rays of the hits reached by specular paths
+    /// (stratified over a pixel's samples by the caller). Adds the rays it traces to `rays`.
+    pub fn radiance(&self, ray: &Ray, light_u: Vec2, rng: &mut Rng, rays: &mut u64) -> Rgb {
         let camera = PathState {
             depth: 0,
             throughput: Rgb::WHITE,
             arrival: Arrival::Specular,
+            light_u: Some(light_u),
         };
         self.trace(ray, camera, rng, rays)
     }
@@ -199,7 +206,7 @@ impl<'a> Integrator<'a> {
         };
         // Trace the indirect light where nothing stored provides it (except in None mode).
         let bounce = stored.is_none() && !matches!(self.indirect, IndirectMode::None);
-        let mut l = self.direct_light(hit, wo, &bsdf, bounce, rng, rays);
+        let mut l = self.direct_light(hit, wo, &bsdf, bounce, path.light_u, rng, rays);
         if let Some(e) = stored {
             l += albedo * FRAC_1_PI * e;
         }
@@ -241,14 +248,17 @@ impl<'a> Integrator<'a> {
     }
 
     /// Direct light reflected by `bsdf` towards `wo`, by shadow rays: one to every punctual
-    /// light, and one to a point on an area light chosen in proportion to power. With `mis`
-    /// the area-light sample is weighted by the power heuristic against sampling `bsdf`.
+    /// light, and one to a point on an area light chosen in proportion to power, by
+    /// `light_u` where given, else by `rng`. With `mis` the area-light sample is weighted by
+    /// the power heuristic against sampling `bsdf`.
+    #[allow(clippy::too_many_arguments)]
     fn direct_light(
         &self,
         hit: &SurfaceHit,
         wo: Vec3,
         bsdf: &Bsdf,
         mis: bool,
+        light_u: Option<Vec2>,
         rng: &mut Rng,
         rays: &mut u64,
     ) -> Rgb {
@@ -261,10 +271,12 @@ impl<'a> Integrator<'a> {
             }
         }
         if let Some(sampler) = &scene.area_lights {
-            let (k, _) = sampler.distribution.sample(rng.next_f32());
+            // One uniform picks the light and, remapped, the point's first coordinate.
+            let u = light_u.unwrap_or_else(|| rng.next_vec2());
+            let (k, u_x) = sampler.distribution.sample(u.x);
             let pmf = sampler.distribution.pmf(k);
             let light = &scene.lights[sampler.lights[k] as usize];
-            let u = rng.next_vec2();
+            let u = Vec2::new(u_x, u.y);
             if let Some(s) = light.sample_incident(p, u, self.sphere, &scene.textures) {
                 let weight = if mis {
                     let bsdf_pdf = bsdf.pdf(hit.shading_normal, wo, s.wi);
@@ -352,6 +364,10 @@ impl<'a> Integrator<'a> {
             depth: path.depth + 1,
             throughput,
             arrival,
+            light_u: match arrival {
+                Arrival::Specular => path.light_u,
+                Arrival::Diffuse { .. } => None,
+            },
         };
         factor * self.trace(&ray, next, rng, rays)
     }

@@ -8,7 +8,9 @@
 //! pixel sample opens its own random stream ([`Rng`] with [`Domain::Pixel`]), so the image is
 //! bit-identical whatever the thread count. The sample's position in the pixel is a point of
 //! the R2 sequence shifted per pixel; [`PinholeCamera`] turns it into a camera ray, and
-//! [`Integrator::radiance`] returns the radiance arriving along it. Pixels are the mean of
+//! [`Integrator::radiance`] returns the radiance arriving along it. The area-light samples of
+//! the hits the camera ray reaches (directly or through mirrors and glass) are stratified the
+//! same way: the pixel's R2 points, shifted and permuted anew. Pixels are the mean of
 //! their samples: linear radiance in W/(m²·sr), for the output stage to tone map.
 //!
 //! At every surface hit the integrator ([`integrator`]) adds the emitted radiance and then
@@ -248,17 +250,21 @@ fn render_pixel(
     pixel: u64,
     rays: &mut u64,
 ) -> Rgb {
-    let shift = Rng::new(
+    let mut shifts = Rng::new(
         settings.seed,
         Domain::Pixel,
         sample_stream(pixel, SHIFT_STREAM),
-    )
-    .next_vec2();
+    );
+    let (film_shift, light_shift) = (shifts.next_vec2(), shifts.next_vec2());
+    let light_order = shifts.next_u64() as u32;
     let mut sum = Rgb::BLACK;
     for s in 0..settings.spp {
         let mut rng = Rng::new(settings.seed, Domain::Pixel, sample_stream(pixel, s));
-        let film = Vec2::new(x as f32, y as f32) + sampling::r2(s, shift);
-        let l = integrator.radiance(&camera.ray(film), &mut rng, rays);
+        let film = Vec2::new(x as f32, y as f32) + sampling::r2(s, film_shift);
+        // The pixel's light samples are the same R2 points in another order, so that they
+        // cover the lights evenly without following the film positions.
+        let light = sampling::r2(sampling::permute(s, settings.spp, light_order), light_shift);
+        let l = integrator.radiance(&camera.ray(film), light, &mut rng, rays);
         debug_assert!(
             l.is_finite(),
             "non-finite radiance {l:?} at pixel ({x}, {y})"
@@ -266,4 +272,11 @@ fn render_pixel(
         sum += l;
     }
     sum / settings.spp as f32
+}
+
+/// A baked light map as the renderer's indirect light: bilinear at the hit's light-map UV.
+impl IndirectIrradiance for crate::lightmap::lookup::LightmapLookup {
+    fn indirect_irradiance(&self, hit: &SurfaceHit, _rng: &mut Rng) -> Option<Rgb> {
+        self.irradiance(hit.triangle, hit.b1, hit.b2)
+    }
 }

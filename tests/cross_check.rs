@@ -45,6 +45,32 @@ fn photon_and_radiosity_agree_per_wall() {
             "{wall}: photon / radiosity = {ratio}"
         );
     }
+    // Seen from the camera the picture is as bright with either map, within the same 5%.
+    for c in ["direct", "indirect", "total"] {
+        let camera = &summary[c]["camera"];
+        let ratio = camera["mean_ratio"].as_f64().unwrap();
+        assert!(
+            (ratio - 1.0).abs() < 0.05,
+            "{c} seen from the camera: {camera}"
+        );
+        let png = camera["false_colour"].as_str().unwrap();
+        assert!(Path::new(png).is_file(), "{png}");
+    }
+    // The photon-map error falls as photons are added: from 1/32 of the photons to all of
+    // them the final gather's RMS difference from radiosity drops (measured 0.13 → 0.08 at
+    // default quality), as does the raw density estimate's.
+    let points = summary["photon_convergence"]["points"].as_array().unwrap();
+    let error = |i: usize, key: &str| points[i][key].as_f64().unwrap();
+    let last = points.len() - 1;
+    for key in ["gather_rms", "density_rms"] {
+        assert!(
+            error(last, key) < 0.9 * error(0, key),
+            "{key} does not fall with photons: {points:?}"
+        );
+    }
+    for plot in ["photon-convergence.png", "radiosity-residual.png"] {
+        assert!(out.join("compare").join(plot).is_file(), "{plot}");
+    }
     std::fs::remove_dir_all(&out).unwrap();
 }
 

@@ -16,6 +16,7 @@ pub use unwrap::{unwrap, SceneAtlas};
 
 use crate::error::{Error, Result};
 use crate::lightmap::bake::{bake, BakeSettings, BakeStats, Component, Lightmap};
+use crate::lightmap::lookup::LightmapLookup;
 use crate::lightmap::{AtlasSettings, DEFAULT_TEXELS_PER_UNIT};
 use crate::output::{self, OutputDir, RgbaImage};
 use crate::photon::{trace_photons, PhotonSettings};
@@ -223,20 +224,18 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
         "warnings": scene.warnings,
     });
     let mut maps_written: Vec<(&str, Lightmap)> = Vec::new();
+    let photon_settings = PhotonSettings {
+        photons: opts.photons.unwrap_or(q.photons),
+        seed: opts.seed,
+        ..PhotonSettings::default()
+    };
+    let mut photon_maps = None;
 
     if matches!(opts.method, Method::Photon | Method::Both) {
-        let photons = opts.photons.unwrap_or(q.photons);
+        let photons = photon_settings.photons;
         let stage = progress.stage("photons", photons);
         let counter = stage.counter();
-        let mut maps = trace_photons(
-            &scene,
-            &PhotonSettings {
-                photons,
-                seed: opts.seed,
-                ..PhotonSettings::default()
-            },
-            &counter,
-        );
+        let mut maps = trace_photons(&scene, &photon_settings, &counter);
         drop(counter);
         progress.finish(stage);
         if opts.indirect == PhotonIndirect::Gather {
@@ -266,6 +265,7 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
             "indirect": opts.indirect,
         });
         maps_written.push(("photon", lightmap));
+        photon_maps = Some(maps);
     }
 
     if matches!(opts.method, Method::Radiosity | Method::Both) {
@@ -275,6 +275,27 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
         report["radiosity"]["bake"] = json!(stats);
         maps_written.push(("radiosity", lightmap));
     }
+    if let (Some(maps), [_, (_, radiosity)]) = (&photon_maps, &maps_written[..]) {
+        if opts.indirect == PhotonIndirect::Gather {
+            let stage = progress.stage("photon study", 0);
+            let reference = LightmapLookup::new(
+                radiosity.width,
+                radiosity.height,
+                radiosity.rgba(Component::Indirect, atlas_settings.padding),
+                scene_atlas.triangle_uvs(&scene),
+            );
+            let points = compare::photon_convergence(
+                &scene,
+                maps,
+                &photon_settings,
+                q.gather_rays,
+                &reference,
+            );
+            progress.finish(stage);
+            report["photon_convergence"] = json!(points);
+        }
+    }
+    drop(photon_maps);
 
     let stage = progress.stage("output", 0);
     for (method, lightmap) in &maps_written {
@@ -337,7 +358,19 @@ fn radiosity_lightmap(
     );
     drop(counter);
     progress.finish(stage);
-    Ok((lightmap, stats, json!(solution.stats)))
+    let mut report = json!(solution.stats);
+    let specular = compare::specular_meshes(scene);
+    if !specular.is_empty() {
+        let note = format!(
+            "outside radiosity's model: mirror and glass surfaces ({}) are not patches, only \
+             occluders; their reflections, refractions and caustics are missing from the \
+             radiosity maps",
+            specular.join(", ")
+        );
+        progress.note(&format!("note: {note}"));
+        report["outside_model"] = json!(note);
+    }
+    Ok((lightmap, stats, report))
 }
 
 /// One page of one component as an image.

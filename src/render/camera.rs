@@ -40,6 +40,16 @@ impl PinholeCamera {
         }
     }
 
+    /// Film width in pixels.
+    pub fn width(&self) -> u32 {
+        self.size.x as u32
+    }
+
+    /// Film height in pixels.
+    pub fn height(&self) -> u32 {
+        self.size.y as u32
+    }
+
     /// The ray through `film`, a position in pixels from the image's top-left corner ((0, 0)
     /// to (width, height)); its direction is unit.
     pub fn ray(&self, film: Vec2) -> Ray {

@@ -26,6 +26,7 @@
 //! output as it was.
 
 mod accessor;
+pub mod base64;
 mod difference;
 mod dir;
 mod exr;

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
-use super::OutputError;
+use super::{base64, OutputError};
 
 /// A source asset: its JSON, untouched, and the bytes of each of its buffers.
 pub(super) struct SourceGltf {
@@ -88,7 +88,7 @@ impl SourceGltf {
             let (mime, bytes) = match header.strip_suffix(";base64") {
                 Some(mime) => (
                     mime,
-                    decode_base64(data)
+                    base64::decode(data)
                         .ok_or_else(|| self.invalid("a data URI has invalid base64".to_owned()))?,
                 ),
                 None => (header, percent_decode(data)),
@@ -129,33 +129,6 @@ pub(super) fn array<'a>(value: &'a Value, key: &str) -> &'a [Value] {
 /// `value[key]` as an index, `None` when absent or not a non-negative integer.
 pub(super) fn index(value: &Value, key: &str) -> Option<usize> {
     value.get(key).and_then(Value::as_u64).map(|i| i as usize)
-}
-
-/// Decodes standard or URL-safe base64, ignoring ASCII whitespace and stopping at padding;
-/// `None` on any other character.
-pub(super) fn decode_base64(text: &str) -> Option<Vec<u8>> {
-    let mut bytes = Vec::with_capacity(text.len() / 4 * 3);
-    let (mut accumulator, mut bits) = (0_u32, 0_u32);
-    for c in text.bytes() {
-        let sextet = match c {
-            b'A'..=b'Z' => c - b'A',
-            b'a'..=b'z' => c - b'a' + 26,
-            b'0'..=b'9' => c - b'0' + 52,
-            b'+' | b'-' => 62,
-            b'/' | b'_' => 63,
-            b'=' => break,
-            b' ' | b'\t' | b'\r' | b'\n' => continue,
-            _ => return None,
-        };
-        accumulator = (accumulator << 6) | u32::from(sextet);
-        bits += 6;
-        if bits >= 8 {
-            bits -= 8;
-            bytes.push((accumulator >> bits) as u8);
-            accumulator &= (1 << bits) - 1;
-        }
-    }
-    Some(bytes)
 }
 
 /// Decodes `%XX` escapes (RFC 3986); malformed escapes are kept as they are.

@@ -9,6 +9,7 @@
 //! (negative-determinant) transforms.
 
 mod direct;
+pub mod fixtures;
 mod load;
 mod summary;
 

@@ -4,8 +4,9 @@
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use glam::Vec3;
 use kiln::math::rng::Domain;
-use kiln::math::{sampling, Rng};
-use kiln::photon::{fixtures, trace_photons, PhotonMap, PhotonPaths, PhotonSettings};
+use kiln::math::{sampling, Rgb, Rng};
+use kiln::photon::{trace_photons, PhotonMap, PhotonPaths, PhotonSettings};
+use kiln::scene::fixtures::cornell_box;
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -20,7 +21,9 @@ fn settings(photons: u64) -> PhotonSettings {
 }
 
 fn bench(c: &mut Criterion) {
-    let scene = fixtures::cornell_box().load("cornell-box").unwrap();
+    let scene = cornell_box(1.0, Rgb::splat(10.0))
+        .load("cornell-box")
+        .unwrap();
 
     let mut group = c.benchmark_group("photon_tracing");
     group.throughput(Throughput::Elements(PHOTONS));

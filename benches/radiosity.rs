@@ -4,15 +4,17 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use kiln::math::Rgb;
-use kiln::radiosity::fixtures::QuadScene;
 use kiln::radiosity::{
     solve, FormFactors, HemicubeFormFactors, PatchSet, RadiositySettings, RadiosityStats, Solver,
 };
+use kiln::scene::fixtures::cornell_box;
 use rayon::prelude::*;
 use std::time::Duration;
 
 fn hemicube_rows(c: &mut Criterion) {
-    let scene = QuadScene::cornell_box(Rgb::splat(20.0)).load("bench-cornell-rows");
+    let scene = cornell_box(0.55, Rgb::splat(20.0))
+        .load("bench-cornell-rows")
+        .unwrap();
     let settings = RadiositySettings::default();
     let patches = PatchSet::build(&scene, settings.patch_size);
     let ff = HemicubeFormFactors::new(&scene, &patches, 128);
@@ -48,7 +50,9 @@ fn hemicube_rows(c: &mut Criterion) {
 }
 
 fn cornell_solve(c: &mut Criterion) {
-    let scene = QuadScene::cornell_box(Rgb::splat(20.0)).load("bench-cornell-solve");
+    let scene = cornell_box(0.55, Rgb::splat(20.0))
+        .load("bench-cornell-solve")
+        .unwrap();
     let mut group = c.benchmark_group("Cornell box to residual 1e-3");
     group.sample_size(10);
     group.measurement_time(Duration::from_secs(30));

@@ -2,10 +2,14 @@
 //! (direct light and specular rays) and Path mode (the reference path tracer).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use kiln::render::{render, scenes::cornell_box, IndirectMode, RenderSettings};
+use kiln::math::Rgb;
+use kiln::render::{render, IndirectMode, RenderSettings};
+use kiln::scene::fixtures::cornell_box;
 
 fn cornell(c: &mut Criterion) {
-    let scene = cornell_box();
+    let scene = cornell_box(2.0, Rgb::new(17.0, 12.0, 4.0))
+        .load("cornell-box")
+        .expect("fixture loads");
     let mut group = c.benchmark_group("render/cornell-128x128-4spp");
     group.sample_size(10);
     for mode in [IndirectMode::None, IndirectMode::Path] {

@@ -7,9 +7,10 @@ mod bake_support;
 use bake_support::*;
 use glam::Vec3;
 use kiln::error::Error;
-use kiln::photon::fixtures::{LightDesc, MaterialDesc, SceneBuilder};
+use kiln::math::Rgb;
 use kiln::photon::{Kernel, CAUSTIC_K};
 use kiln::pipeline::{run_bake, Progress, Quality};
+use kiln::scene::fixtures::{Cuboid, Facing, LightDesc, MaterialDesc, Parallelogram, SceneBuilder};
 use std::f64::consts::PI;
 use std::path::Path;
 
@@ -136,8 +137,8 @@ struct FurnaceTexel {
 fn furnace_texels() -> Vec<FurnaceTexel> {
     let tmp = TempDir::new("furnace");
     let mut builder = SceneBuilder::new();
-    let wall = builder.material(MaterialDesc::diffuse([0.5; 3]).emitting(1.0));
-    builder.cuboid(wall, Vec3::ZERO, Vec3::ONE, true);
+    let wall = builder.material(MaterialDesc::diffuse(Rgb::splat(0.5)).emitting(Rgb::WHITE));
+    builder.cuboid(&Cuboid::new(Vec3::ZERO, Vec3::ONE), Facing::Inward, wall);
     let path = write_scene(&tmp, "furnace", &builder);
     let quality = Quality::Production;
     let b = bake(&options(&path, tmp.join("out"), 200_000, 20.0, quality));
@@ -269,18 +270,17 @@ fn glass_slab_caustic() {
     let tmp = TempDir::new("slab");
     let e0 = 1.0f32;
     let mut builder = SceneBuilder::new();
-    let black = builder.material(MaterialDesc::diffuse([0.0; 3]));
-    builder.square_y(black, Vec3::ZERO, 3.0, false);
+    let black = builder.material(MaterialDesc::diffuse(Rgb::BLACK));
+    builder.parallelogram(Parallelogram::square_facing_up(Vec3::ZERO, 3.0), black);
     let glass = builder.material(MaterialDesc::glass(1.5));
     builder.cuboid(
+        &Cuboid::new(Vec3::new(-0.5, 0.5, -0.5), Vec3::new(0.5, 0.6, 0.5)),
+        Facing::Outward,
         glass,
-        Vec3::new(-0.5, 0.5, -0.5),
-        Vec3::new(0.5, 0.6, 0.5),
-        false,
     );
     builder.light(LightDesc::Directional {
         direction: -Vec3::Y,
-        irradiance: e0,
+        irradiance: Rgb::splat(e0),
     });
     let path = write_scene(&tmp, "slab", &builder);
     let b = bake(&options(

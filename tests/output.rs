@@ -293,25 +293,6 @@ fn output_dir_dropped_without_commit_leaves_the_old_folder() {
 // ---------------------------------------------------------------------------------------------
 // Light-mapped glb
 
-/// Standard base64 with padding, for data URIs.
-fn base64(bytes: &[u8]) -> String {
-    const ALPHABET: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::new();
-    for chunk in bytes.chunks(3) {
-        let n = (u32::from(chunk[0]) << 16)
-            | (u32::from(*chunk.get(1).unwrap_or(&0)) << 8)
-            | u32::from(*chunk.get(2).unwrap_or(&0));
-        for k in 0..4 {
-            if k <= chunk.len() {
-                out.push(ALPHABET[(n >> (18 - 6 * k)) as usize & 63] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
-}
-
 /// Builds a buffer of concatenated, 4-aligned blocks and the buffer views over them.
 #[derive(Default)]
 struct BufferBuilder {
@@ -502,7 +483,7 @@ fn write_fixture(dir: &Path) -> Fixture {
         "accessors": accessors,
         "bufferViews": views,
         "buffers": [
-            { "byteLength": b0.bytes.len(), "uri": format!("data:application/octet-stream;base64,{}", base64(&b0.bytes)) },
+            { "byteLength": b0.bytes.len(), "uri": format!("data:application/octet-stream;base64,{}", kiln::output::base64::encode(&b0.bytes)) },
             { "byteLength": b1.bytes.len(), "uri": "scene.bin" },
         ],
     });

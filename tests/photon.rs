@@ -13,10 +13,12 @@ use glam::Vec3;
 use kiln::material::fresnel_dielectric;
 use kiln::math::rng::Domain;
 use kiln::math::{Rgb, Rng};
-use kiln::photon::fixtures::{LightDesc, MaterialDesc, SceneBuilder};
 use kiln::photon::{
-    fixtures, trace_photons, EstimateSettings, Kernel, Photon, PhotonMap, PhotonMaps, PhotonPaths,
+    trace_photons, EstimateSettings, Kernel, Photon, PhotonMap, PhotonMaps, PhotonPaths,
     PhotonSettings, DIRECT,
+};
+use kiln::scene::fixtures::{
+    cornell_box, Cuboid, Facing, LightDesc, MaterialDesc, Parallelogram, SceneBuilder,
 };
 use kiln::scene::Scene;
 use std::f32::consts::PI;
@@ -58,30 +60,31 @@ fn rel_err(e: Rgb, expected: f64) -> f64 {
 
 /// A large black floor (albedo 0) at y = 0.
 fn black_floor(b: &mut SceneBuilder, half: f32) {
-    let black = b.material(MaterialDesc::diffuse([0.0; 3]));
-    b.square_y(black, Vec3::ZERO, 2.0 * half, false);
+    let black = b.material(MaterialDesc::diffuse(Rgb::BLACK));
+    b.parallelogram(
+        Parallelogram::square_facing_up(Vec3::ZERO, 2.0 * half),
+        black,
+    );
 }
 
-/// The Cornell box with a mirror block and a glass block, for energy and determinism.
+/// The 1 m Cornell box with a mirror block and a glass block, for energy and determinism.
 fn specular_cornell() -> Scene {
-    let mut b = fixtures::cornell_box();
-    let mirror = b.material(MaterialDesc::mirror([0.9; 3]));
+    let mut b = cornell_box(1.0, Rgb::splat(10.0));
+    let mirror = b.material(MaterialDesc::mirror(Rgb::splat(0.9)));
     let glass = b.material(MaterialDesc::glass(1.5));
     b.cuboid(
+        &Cuboid::new(Vec3::new(0.1, 0.0, 0.1), Vec3::new(0.3, 0.2, 0.3)),
+        Facing::Outward,
         mirror,
-        Vec3::new(0.1, 0.0, 0.1),
-        Vec3::new(0.3, 0.2, 0.3),
-        false,
     );
     b.cuboid(
+        &Cuboid::new(Vec3::new(0.5, 0.7, 0.6), Vec3::new(0.7, 0.8, 0.8)),
+        Facing::Outward,
         glass,
-        Vec3::new(0.5, 0.7, 0.6),
-        Vec3::new(0.7, 0.8, 0.8),
-        false,
     );
     b.light(LightDesc::Point {
         position: Vec3::new(0.3, 0.8, 0.7),
-        intensity: 0.5,
+        intensity: Rgb::splat(0.5),
     });
     b.load("specular-cornell").unwrap()
 }
@@ -156,7 +159,7 @@ fn point_light_over_black_floor() {
     black_floor(&mut b, 10.0);
     b.light(LightDesc::Point {
         position: Vec3::new(0.0, h, 0.0),
-        intensity,
+        intensity: Rgb::splat(intensity),
     });
     let scene = b.load("point-over-floor").unwrap();
     let maps = trace(&scene, 1_000_000, 5);
@@ -240,8 +243,11 @@ fn square_emitter_over_black_floor() {
     let (radiance, h) = (2.0f32, 1.0f32);
     let mut b = SceneBuilder::new();
     black_floor(&mut b, 10.0);
-    let emitter = b.material(MaterialDesc::diffuse([0.0; 3]).emitting(radiance));
-    b.square_y(emitter, Vec3::new(0.0, h, 0.0), 1.0, true);
+    let emitter = b.material(MaterialDesc::diffuse(Rgb::BLACK).emitting(Rgb::splat(radiance)));
+    b.parallelogram(
+        Parallelogram::square_facing_up(Vec3::new(0.0, h, 0.0), 1.0).flipped(),
+        emitter,
+    );
     let scene = b.load("square-emitter").unwrap();
     let maps = trace(&scene, 1_000_000, 9);
     let k = 2000;
@@ -292,8 +298,8 @@ fn square_emitter_over_black_floor() {
 #[test]
 fn furnace_box() {
     let mut b = SceneBuilder::new();
-    let wall = b.material(MaterialDesc::diffuse([0.5; 3]).emitting(1.0));
-    b.cuboid(wall, Vec3::ZERO, Vec3::ONE, true);
+    let wall = b.material(MaterialDesc::diffuse(Rgb::splat(0.5)).emitting(Rgb::WHITE));
+    b.cuboid(&Cuboid::new(Vec3::ZERO, Vec3::ONE), Facing::Inward, wall);
     let scene = b.load("furnace").unwrap();
     let mut maps = trace(&scene, 300_000, 1);
     let s = &maps.stats;
@@ -398,14 +404,13 @@ fn glass_slab_caustic() {
     black_floor(&mut b, 2.0);
     let glass = b.material(MaterialDesc::glass(1.5));
     b.cuboid(
+        &Cuboid::new(Vec3::new(-1.0, 0.5, -1.0), Vec3::new(1.0, 0.6, 1.0)),
+        Facing::Outward,
         glass,
-        Vec3::new(-1.0, 0.5, -1.0),
-        Vec3::new(1.0, 0.6, 1.0),
-        false,
     );
     b.light(LightDesc::Directional {
         direction: -Vec3::Y,
-        irradiance: e0,
+        irradiance: Rgb::splat(e0),
     });
     let scene = b.load("glass-slab").unwrap();
     let maps = trace(&scene, 1_000_000, 4);

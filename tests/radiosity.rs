@@ -4,11 +4,13 @@
 
 use glam::Vec3;
 use kiln::math::Rgb;
-use kiln::radiosity::fixtures::{QuadMaterial, QuadScene};
 use kiln::radiosity::linear::{iterates, DenseMatrix, Iteration};
 use kiln::radiosity::{
     solve, FormFactorMethod, FormFactors, HemicubeFormFactors, PatchSet, RadiositySettings,
     RadiositySolution, RayCastFormFactors, Solver,
+};
+use kiln::scene::fixtures::{
+    cornell_box, Cuboid, Facing, LightDesc, MaterialDesc, Parallelogram, SceneBuilder,
 };
 use kiln::scene::Scene;
 use std::f64::consts::PI;
@@ -189,17 +191,22 @@ fn check_both_methods(
     }
 }
 
-fn black() -> QuadMaterial {
-    QuadMaterial::diffuse(Rgb::BLACK)
+fn black() -> MaterialDesc {
+    MaterialDesc::diffuse(Rgb::BLACK)
+}
+
+/// The parallelogram `origin + s·u + t·v`, s, t in [0, 1], facing u × v.
+fn quad(origin: Vec3, u: Vec3, v: Vec3) -> Parallelogram {
+    Parallelogram::new(origin, u, v)
 }
 
 #[test]
 fn parallel_squares_form_factor() {
-    let mut s = QuadScene::default();
+    let mut s = SceneBuilder::new();
     let m = s.material(black());
-    s.quad(Vec3::ZERO, Vec3::X, Vec3::Y, m); // z = 0, facing +z
-    s.quad(Vec3::Z, Vec3::Y, Vec3::X, m); // z = 1, facing −z
-    let scene = s.load("parallel-squares");
+    s.parallelogram(quad(Vec3::ZERO, Vec3::X, Vec3::Y), m); // z = 0, facing +z
+    s.parallelogram(quad(Vec3::Z, Vec3::Y, Vec3::X), m); // z = 1, facing −z
+    let scene = s.load("parallel-squares").unwrap();
     check_both_methods(
         &scene,
         0.1,
@@ -212,12 +219,12 @@ fn parallel_squares_form_factor() {
 
 #[test]
 fn perpendicular_rectangles_form_factor() {
-    let mut s = QuadScene::default();
+    let mut s = SceneBuilder::new();
     let m = s.material(black());
     // Shared edge along x (length 1); floor of width 0.5 along y, wall of height 0.8 along z.
-    s.quad(Vec3::ZERO, Vec3::X, Vec3::Y * 0.5, m); // floor, facing +z
-    s.quad(Vec3::ZERO, Vec3::Z * 0.8, Vec3::X, m); // wall at y = 0, facing +y
-    let scene = s.load("perpendicular");
+    s.parallelogram(quad(Vec3::ZERO, Vec3::X, Vec3::Y * 0.5), m); // floor, facing +z
+    s.parallelogram(quad(Vec3::ZERO, Vec3::Z * 0.8, Vec3::X), m); // wall at y = 0, facing +y
+    let scene = s.load("perpendicular").unwrap();
     check_both_methods(
         &scene,
         0.05,
@@ -231,17 +238,15 @@ fn perpendicular_rectangles_form_factor() {
 #[test]
 fn differential_area_to_coaxial_disc() {
     let (r, h) = (0.5f32, 1.0f32);
-    let mut s = QuadScene::default();
+    let mut s = SceneBuilder::new();
     let m = s.material(black());
     let e = 0.002;
-    s.quad(
-        Vec3::new(-e, -e, 0.0),
-        Vec3::X * 2.0 * e,
-        Vec3::Y * 2.0 * e,
+    s.parallelogram(
+        quad(Vec3::new(-e, -e, 0.0), Vec3::X * 2.0 * e, Vec3::Y * 2.0 * e),
         m,
     ); // the receiver
     s.disc(Vec3::Z * h, -Vec3::Z, r, 256, m);
-    let scene = s.load("disc");
+    let scene = s.load("disc").unwrap();
     let disc: Vec<u32> = (2..scene.triangles.len() as u32).collect();
     let patches = PatchSet::build(&scene, 0.1);
     let exact = (r * r / (r * r + h * h)) as f64;
@@ -280,7 +285,10 @@ fn mean_over_patches(sol: &RadiositySolution, f: impl Fn(usize) -> f64) -> f64 {
 }
 
 fn furnace_scene() -> Scene {
-    QuadScene::closed_box(1.0, QuadMaterial::emitter(Rgb::splat(0.5), Rgb::WHITE)).load("furnace")
+    let mut s = SceneBuilder::new();
+    let wall = s.material(MaterialDesc::diffuse(Rgb::splat(0.5)).emitting(Rgb::WHITE));
+    s.cuboid(&Cuboid::new(Vec3::ZERO, Vec3::ONE), Facing::Inward, wall);
+    s.load("furnace").unwrap()
 }
 
 #[test]
@@ -357,17 +365,15 @@ fn emitter_above_black_floor() {
     // A 1 × 1 emitter of radiance L at height c above a black 2 × 2 floor: E = πL·F(point →
     // rectangle), by superposition of the four corner rectangles around the point.
     let (c, l) = (0.5f32, 2.0f32);
-    let mut s = QuadScene::default();
+    let mut s = SceneBuilder::new();
     let floor = s.material(black());
-    let light = s.material(QuadMaterial::emitter(Rgb::BLACK, Rgb::splat(l)));
-    s.quad(
-        Vec3::new(-1.0, -1.0, 0.0),
-        Vec3::X * 2.0,
-        Vec3::Y * 2.0,
+    let light = s.material(MaterialDesc::diffuse(Rgb::BLACK).emitting(Rgb::splat(l)));
+    s.parallelogram(
+        quad(Vec3::new(-1.0, -1.0, 0.0), Vec3::X * 2.0, Vec3::Y * 2.0),
         floor,
     );
-    s.quad(Vec3::new(-0.5, -0.5, c), Vec3::Y, Vec3::X, light);
-    let scene = s.load("emitter-floor");
+    s.parallelogram(quad(Vec3::new(-0.5, -0.5, c), Vec3::Y, Vec3::X), light);
+    let scene = s.load("emitter-floor").unwrap();
     let exact = |x: f64, y: f64| -> f64 {
         let f: f64 = [
             (0.5 - x, 0.5 - y),
@@ -412,23 +418,22 @@ fn point_light_direct_and_specular_triangles() {
     // A point light of intensity I at height 1 over a floor: E = I cos θ / d² (shadow rays);
     // a mirror quad is no patch but still casts its shadow.
     let intensity = 3.0;
-    let mut s = QuadScene::default();
-    let floor = s.material(QuadMaterial::diffuse(Rgb::splat(0.5)));
-    let mirror = s.material(QuadMaterial::mirror(Rgb::WHITE));
-    s.quad(
-        Vec3::new(-2.0, -2.0, 0.0),
-        Vec3::X * 4.0,
-        Vec3::Y * 4.0,
+    let mut s = SceneBuilder::new();
+    let floor = s.material(MaterialDesc::diffuse(Rgb::splat(0.5)));
+    let mirror = s.material(MaterialDesc::mirror(Rgb::WHITE));
+    s.parallelogram(
+        quad(Vec3::new(-2.0, -2.0, 0.0), Vec3::X * 4.0, Vec3::Y * 4.0),
         floor,
     );
-    s.quad(
-        Vec3::new(0.5, 0.5, 0.5),
-        Vec3::Y * 0.3,
-        Vec3::X * 0.3,
+    s.parallelogram(
+        quad(Vec3::new(0.5, 0.5, 0.5), Vec3::Y * 0.3, Vec3::X * 0.3),
         mirror,
     );
-    s.point_lights.push((Vec3::Z, Rgb::splat(intensity)));
-    let scene = s.load("point-light");
+    s.light(LightDesc::Point {
+        position: Vec3::Z,
+        intensity: Rgb::splat(intensity),
+    });
+    let scene = s.load("point-light").unwrap();
     let settings = RadiositySettings {
         patch_size: 0.1,
         ..Default::default()
@@ -452,10 +457,12 @@ fn point_light_direct_and_specular_triangles() {
 
 #[test]
 fn deterministic_across_thread_counts() {
-    let mut s = QuadScene::cornell_box(Rgb::splat(10.0));
-    s.point_lights
-        .push((Vec3::new(0.2, 0.4, 0.3), Rgb::splat(0.2)));
-    let scene = s.load("determinism");
+    let mut s = cornell_box(0.55, Rgb::splat(10.0));
+    s.light(LightDesc::Point {
+        position: Vec3::new(0.2, 0.4, 0.3),
+        intensity: Rgb::splat(0.2),
+    });
+    let scene = s.load("determinism").unwrap();
     for ff in [FormFactorMethod::Hemicube, FormFactorMethod::RayCast] {
         let settings = RadiositySettings {
             patch_size: 0.2,

@@ -8,16 +8,13 @@
 //! |mean − expected| < 5 σ_mean + a bound on the estimator's known bias.
 
 use glam::{Vec2, Vec3};
-use kiln::light::Light;
 use kiln::math::rng::Domain;
 use kiln::math::{Rgb, Rng};
-use kiln::render::scenes::{
-    cornell_box, cuboid, diffuse, emitter, glass, mirror, Parallelogram, SceneBuilder,
-};
 use kiln::render::{
     framing_camera, render, IndirectIrradiance, IndirectMode, Integrator, PinholeCamera,
     RenderSettings, RenderedImage,
 };
+use kiln::scene::fixtures::{Cuboid, Facing, LightDesc, MaterialDesc, Parallelogram, SceneBuilder};
 use kiln::scene::{Camera, Scene, SurfaceHit};
 use std::f32::consts::PI;
 
@@ -53,6 +50,18 @@ fn settings(indirect: IndirectMode, size: u32, spp: u32) -> RenderSettings {
         max_depth: 64,
         indirect,
     }
+}
+
+/// The Cornell box fixture (2 m, with its camera), loaded.
+fn cornell_box() -> Scene {
+    kiln::scene::fixtures::cornell_box(2.0, Rgb::new(17.0, 12.0, 4.0))
+        .load("cornell-box")
+        .expect("fixture loads")
+}
+
+/// A Lambertian emitter of radiance `le` (W/(m²·sr)) and albedo 0.
+fn emitter(le: Rgb) -> MaterialDesc {
+    MaterialDesc::diffuse(Rgb::BLACK).emitting(le)
 }
 
 fn draw(scene: &Scene, settings: &RenderSettings) -> RenderedImage {
@@ -120,9 +129,9 @@ fn assert_mean(image: &RenderedImage, expected: Rgb, bias: f64, what: &str) {
 #[test]
 fn an_emitter_seen_head_on_renders_its_radiance_in_every_mode() {
     let le = Rgb::new(1.5, 2.0, 0.25);
-    let mut b = SceneBuilder::new("emitter");
-    let m = b.material(emitter("light", le, Rgb::BLACK));
-    b.face(
+    let mut b = SceneBuilder::new();
+    let m = b.material(emitter(le));
+    b.parallelogram(
         Parallelogram::new(
             Vec3::new(-5.0, -5.0, -1.0),
             Vec3::new(10.0, 0.0, 0.0),
@@ -131,7 +140,7 @@ fn an_emitter_seen_head_on_renders_its_radiance_in_every_mode() {
         m,
     );
     b.camera(camera(Vec3::ZERO, -Vec3::Z, Vec3::Y, 60.0));
-    let scene = b.build();
+    let scene = b.load("emitter").unwrap();
     for mode in all_modes() {
         let image = draw(&scene, &settings(mode, 16, 4));
         assert_pixels(&image, le, 0.0, mode.name());
@@ -140,9 +149,9 @@ fn an_emitter_seen_head_on_renders_its_radiance_in_every_mode() {
 
 /// The point-light scene: a plane y = 0 of albedo ρ, a point light of intensity I at height 1.
 fn point_light_scene(albedo: Rgb, intensity: Rgb, light: Vec3) -> Scene {
-    let mut b = SceneBuilder::new("point-light");
-    let m = b.material(diffuse("plane", albedo));
-    b.face(
+    let mut b = SceneBuilder::new();
+    let m = b.material(MaterialDesc::diffuse(albedo));
+    b.parallelogram(
         Parallelogram::new(
             Vec3::new(-4.0, 0.0, 4.0),
             Vec3::new(8.0, 0.0, 0.0),
@@ -150,7 +159,7 @@ fn point_light_scene(albedo: Rgb, intensity: Rgb, light: Vec3) -> Scene {
         ),
         m,
     );
-    b.light(Light::Point {
+    b.light(LightDesc::Point {
         position: light,
         intensity,
     });
@@ -160,7 +169,7 @@ fn point_light_scene(albedo: Rgb, intensity: Rgb, light: Vec3) -> Scene {
         Vec3::Y,
         40.0,
     ));
-    b.build()
+    b.load("point-light").unwrap()
 }
 
 /// L = ρ/π · I cos θ / d² at the point where `ray` meets the plane y = 0.
@@ -230,16 +239,16 @@ fn a_point_light_over_a_diffuse_plane_matches_the_closed_form() {
 fn a_mirror_shows_its_reflectance_times_the_emitter_behind_it() {
     let le = Rgb::new(2.0, 1.0, 4.0);
     let reflectance = Rgb::new(0.9, 0.5, 0.25);
-    let mut b = SceneBuilder::new("mirror");
-    let light = b.material(emitter("light", le, Rgb::BLACK));
-    let m = b.material(mirror("mirror", reflectance));
+    let mut b = SceneBuilder::new();
+    let light = b.material(emitter(le));
+    let m = b.material(MaterialDesc::mirror(reflectance));
     // A mirror at 45° turns the camera's −Z view up (+Y) onto an emitter facing down.
     let (u, v) = (Vec3::new(4.0, 0.0, 0.0), Vec3::new(0.0, 3.0, -3.0));
-    b.face(
+    b.parallelogram(
         Parallelogram::new(Vec3::new(0.0, 0.0, -2.0) - 0.5 * (u + v), u, v),
         m,
     );
-    b.face(
+    b.parallelogram(
         Parallelogram::new(
             Vec3::new(-10.0, 3.0, -12.0),
             Vec3::new(20.0, 0.0, 0.0),
@@ -248,7 +257,7 @@ fn a_mirror_shows_its_reflectance_times_the_emitter_behind_it() {
         light,
     );
     b.camera(camera(Vec3::ZERO, -Vec3::Z, Vec3::Y, 20.0));
-    let scene = b.build();
+    let scene = b.load("mirror").unwrap();
     for mode in all_modes() {
         let image = draw(&scene, &settings(mode, 16, 4));
         assert_pixels(&image, reflectance * le, 1e-6, mode.name());
@@ -263,9 +272,9 @@ fn a_glass_slab_transmits_one_minus_r_over_one_plus_r() {
     let r = ((ior - 1.0) / (ior + 1.0)).powi(2);
     let t = (1.0 - r) / (1.0 + r);
     let le = Rgb::new(1.0, 2.0, 0.5);
-    let mut b = SceneBuilder::new("slab");
-    let light = b.material(emitter("light", le, Rgb::BLACK));
-    let g = b.material(glass("glass", ior));
+    let mut b = SceneBuilder::new();
+    let light = b.material(emitter(le));
+    let g = b.material(MaterialDesc::glass(ior));
     let big = |z: f32| {
         Parallelogram::new(
             Vec3::new(-3.0, -3.0, z),
@@ -273,12 +282,13 @@ fn a_glass_slab_transmits_one_minus_r_over_one_plus_r() {
             Vec3::new(0.0, 6.0, 0.0),
         )
     };
-    b.face(big(-1.0), g).face(big(-1.2).flipped(), g);
-    b.face(big(-3.0), light);
+    b.parallelogram(big(-1.0), g)
+        .parallelogram(big(-1.2).flipped(), g);
+    b.parallelogram(big(-3.0), light);
     // A 2° field of view: incidence within 1.5° of normal, where Fresnel differs from its
     // normal-incidence value by O(θ⁴) < 1e-6.
     b.camera(camera(Vec3::ZERO, -Vec3::Z, Vec3::Y, 2.0));
-    let scene = b.build();
+    let scene = b.load("slab").unwrap();
     for mode in all_modes() {
         let image = draw(&scene, &settings(mode, 32, 16));
         assert_mean(&image, le * t, 1e-5, mode.name());
@@ -288,13 +298,11 @@ fn a_glass_slab_transmits_one_minus_r_over_one_plus_r() {
 /// A closed box of inward faces, all emitting `le` with albedo `albedo`, seen from its centre
 /// looking at the middle of one face (no edges in view).
 fn furnace(le: f32, albedo: f32) -> Scene {
-    let mut b = SceneBuilder::new("furnace");
-    let m = b.material(emitter("wall", Rgb::splat(le), Rgb::splat(albedo)));
-    for face in cuboid(Vec3::ZERO, Vec3::ONE, 0.0, true) {
-        b.face(face, m);
-    }
+    let mut b = SceneBuilder::new();
+    let m = b.material(MaterialDesc::diffuse(Rgb::splat(albedo)).emitting(Rgb::splat(le)));
+    b.cuboid(&Cuboid::centered(Vec3::ZERO, Vec3::ONE), Facing::Inward, m);
     b.camera(camera(Vec3::ZERO, -Vec3::Z, Vec3::Y, 60.0));
-    b.build()
+    b.load("furnace").unwrap()
 }
 
 #[test]
@@ -324,10 +332,10 @@ fn a_furnace_with_its_indirect_irradiance_in_the_light_map_gives_the_same() {
 #[test]
 fn caustics_are_left_to_the_light_map() {
     // A floor lit only through a glass slab above it: light reaches it as a caustic.
-    let mut b = SceneBuilder::new("caustic");
-    let floor = b.material(diffuse("floor", Rgb::splat(0.8)));
-    let g = b.material(glass("glass", 1.5));
-    let light = b.material(emitter("light", Rgb::splat(20.0), Rgb::BLACK));
+    let mut b = SceneBuilder::new();
+    let floor = b.material(MaterialDesc::diffuse(Rgb::splat(0.8)));
+    let g = b.material(MaterialDesc::glass(1.5));
+    let light = b.material(emitter(Rgb::splat(20.0)));
     let square = |y: f32| {
         Parallelogram::new(
             Vec3::new(-1.0, y, 1.0),
@@ -335,9 +343,10 @@ fn caustics_are_left_to_the_light_map() {
             Vec3::new(0.0, 0.0, -2.0),
         )
     };
-    b.face(square(0.0), floor);
-    b.face(square(1.0), g).face(square(0.9).flipped(), g);
-    b.face(
+    b.parallelogram(square(0.0), floor);
+    b.parallelogram(square(1.0), g)
+        .parallelogram(square(0.9).flipped(), g);
+    b.parallelogram(
         Parallelogram::new(
             Vec3::new(-0.25, 2.0, -0.25),
             Vec3::new(0.5, 0.0, 0.0),
@@ -352,7 +361,7 @@ fn caustics_are_left_to_the_light_map() {
         Vec3::Y,
         4.0,
     ));
-    let scene = b.build();
+    let scene = b.load("caustic").unwrap();
     // Shadow rays are blocked by the glass and a light-mapped hit traces nothing further, so
     // with an empty light map (and in None mode) the floor is black...
     for mode in [IndirectMode::Lightmap(&ZERO_MAP), IndirectMode::None] {
@@ -410,17 +419,14 @@ fn progress_counts_every_pixel_once() {
 
 #[test]
 fn a_scene_without_cameras_is_framed_and_a_missing_camera_is_an_error() {
-    let mut b = SceneBuilder::new("no-camera");
-    let m = b.material(diffuse("box", Rgb::splat(0.5)));
-    for face in cuboid(
-        Vec3::new(1.0, 2.0, 3.0),
-        Vec3::new(1.0, 0.5, 2.0),
-        0.3,
-        false,
-    ) {
-        b.face(face, m);
-    }
-    let scene = b.build();
+    let mut b = SceneBuilder::new();
+    let m = b.material(MaterialDesc::diffuse(Rgb::splat(0.5)));
+    b.cuboid(
+        &Cuboid::centered(Vec3::new(1.0, 2.0, 3.0), Vec3::new(1.0, 0.5, 2.0)).turned(0.3),
+        Facing::Outward,
+        m,
+    );
+    let scene = b.load("no-camera").unwrap();
     let cam = framing_camera(&scene);
     let sphere = scene.bounding_sphere();
     let to_center = (sphere.center - cam.position).normalize();

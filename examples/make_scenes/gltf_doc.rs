@@ -611,7 +611,10 @@ impl Document {
             }
             BufferSource::Glb => {}
             BufferSource::DataUri => {
-                let uri = format!("data:application/octet-stream;base64,{}", base64(&self.bin));
+                let uri = format!(
+                    "data:application/octet-stream;base64,{}",
+                    kiln::output::base64::encode(&self.bin)
+                );
                 buffer.insert("uri".into(), json!(uri));
             }
         }
@@ -712,40 +715,9 @@ pub fn write_json(path: &Path, json: &Value) -> std::io::Result<()> {
     fs::write(path, text)
 }
 
-/// Standard base64 (RFC 4648) with `=` padding.
-fn base64(bytes: &[u8]) -> String {
-    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for chunk in bytes.chunks(3) {
-        let b = [
-            chunk[0],
-            chunk.get(1).copied().unwrap_or(0),
-            chunk.get(2).copied().unwrap_or(0),
-        ];
-        let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
-        for (i, shift) in [18, 12, 6, 0].into_iter().enumerate() {
-            if i <= chunk.len() {
-                out.push(ALPHABET[((n >> shift) & 63) as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn base64_matches_rfc_4648_vectors() {
-        assert_eq!(base64(b""), "");
-        assert_eq!(base64(b"f"), "Zg==");
-        assert_eq!(base64(b"fo"), "Zm8=");
-        assert_eq!(base64(b"foo"), "Zm9v");
-        assert_eq!(base64(b"foobar"), "Zm9vYmFy");
-    }
 
     #[test]
     fn numbers_keep_their_short_form() {

@@ -31,8 +31,6 @@ mod map;
 mod storage;
 mod trace;
 
-pub mod fixtures;
-
 pub use gather::{Gathered, PrecomputedIrradiance};
 pub use map::{EstimateSettings, Kernel, PhotonMap, PhotonPaths};
 pub use storage::{OctUnit, PackedRgb, Photon, CAUSTIC, DIRECT};

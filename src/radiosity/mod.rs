@@ -40,7 +40,6 @@
 //! applied in a fixed order: results are bit-identical whatever the thread count.
 
 pub mod direct;
-pub mod fixtures;
 pub mod form_factors;
 mod gathering;
 pub mod hemicube;
@@ -89,7 +88,7 @@ pub enum Solver {
 pub struct RadiositySettings {
     /// Target patch edge length in metres: a triangle's edges are cut into
     /// ceil(longest edge / patch_size) parts. Default 0.05 (about 3 600 patches in the
-    /// Cornell box of [`fixtures::QuadScene::cornell_box`]).
+    /// 0.55 m Cornell box of [`crate::scene::fixtures::cornell_box`]).
     pub patch_size: f32,
     /// Cells along the hemicube's top face (even). Default 128.
     pub hemicube_resolution: usize,

@@ -38,7 +38,6 @@
 
 mod camera;
 mod integrator;
-pub mod scenes;
 
 pub use camera::{framing_camera, PinholeCamera};
 pub use integrator::Integrator;

@@ -7,8 +7,8 @@ use glam::Vec3;
 use kiln::light::Light;
 use kiln::lightmap::{AtlasSettings, TexelLayout, TexelSample};
 use kiln::output::{read_exr, RgbaImage};
-use kiln::photon::fixtures::SceneBuilder;
 use kiln::pipeline::{run_bake, unwrap, BakeOptions, Progress, Quality};
+use kiln::scene::fixtures::SceneBuilder;
 use kiln::scene::Scene;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -43,7 +43,7 @@ impl Drop for TempDir {
 /// Writes a fixture scene as `<dir>/<name>.gltf` (buffer inlined) and returns its path.
 pub fn write_scene(dir: &TempDir, name: &str, b: &SceneBuilder) -> PathBuf {
     let path = dir.join(&format!("{name}.gltf"));
-    std::fs::write(&path, b.to_gltf().to_string()).expect("write fixture scene");
+    b.write(&path).expect("write fixture scene");
     path
 }
 

@@ -141,9 +141,20 @@ pub struct HemicubeScratch {
     inv_depth: Vec<f32>,
     /// Patch index (or [`EMPTY`], [`OCCLUDER`]) per cell.
     item: Vec<u32>,
-    /// Everything drawn this row: shooter-local corners, item id, and the mask of faces
-    /// (bit k: `FACES[k]`) its source triangle may cover.
-    drawn: Vec<([Vec3; 3], u32, u8)>,
+    /// Everything drawn this row.
+    drawn: Vec<Drawn>,
+}
+
+/// A triangle to draw into the hemicube.
+struct Drawn {
+    /// Shooter-local corners.
+    corners: [Vec3; 3],
+    /// Each corner's [`outcodes`].
+    codes: [u32; 3],
+    /// Patch index or [`OCCLUDER`].
+    id: u32,
+    /// The faces (bit k: `FACES[k]`) it may cover.
+    mask: u8,
 }
 
 /// Hemicube form factors over a patch set, with the scene's specular triangles as occluders.
@@ -178,17 +189,45 @@ fn outcode(v: Vec3, near: f32, b_min: f32) -> u8 {
         | ((v.y < b_min * v.z) as u8) << 4
 }
 
-/// The faces (bit k: `FACES[k]`) that the shooter-local triangle `l` may cover; 0 when it
-/// lies in or below the shooter's plane.
-fn face_mask(l: &[Vec3; 3], near: f32) -> u8 {
+/// The outcodes of shooter-local point `v` for all five faces: bits 5k..5k + 4 hold
+/// [`outcode`] of `v` in the view coordinates of `FACES[k]`.
+#[inline(always)]
+fn outcodes(v: Vec3, near: f32) -> u32 {
+    let mut codes = 0;
+    for (k, face) in FACES.iter().enumerate() {
+        codes |= (outcode(face.to_face(v), near, face.b_min()) as u32) << (5 * k);
+    }
+    codes
+}
+
+/// The shooter-local corners of world-space triangle `corners`, and their [`outcodes`].
+#[inline(always)]
+fn to_local(frame: &Frame, eye: Vec3, near: f32, corners: &[Vec3; 3]) -> ([Vec3; 3], [u32; 3]) {
+    let l = [
+        frame.to_local(corners[0] - eye),
+        frame.to_local(corners[1] - eye),
+        frame.to_local(corners[2] - eye),
+    ];
+    let codes = [
+        outcodes(l[0], near),
+        outcodes(l[1], near),
+        outcodes(l[2], near),
+    ];
+    (l, codes)
+}
+
+/// The faces (bit k: `FACES[k]`) that the shooter-local triangle `l` with corner outcodes
+/// `codes` may cover; 0 when it lies in or below the shooter's plane.
+#[inline(always)]
+fn face_mask(l: &[Vec3; 3], codes: &[u32; 3]) -> u8 {
     let extent = l[0].abs().max(l[1].abs()).max(l[2].abs()).max_element();
     if l[0].z.max(l[1].z).max(l[2].z) <= 1e-6 * extent {
         return 0;
     }
+    let outside = codes[0] & codes[1] & codes[2];
     let mut mask = 0;
-    for (k, face) in FACES.iter().enumerate() {
-        let codes = l.map(|v| outcode(face.to_face(v), near, face.b_min()));
-        if codes[0] & codes[1] & codes[2] == 0 {
+    for k in 0..FACES.len() {
+        if (outside >> (5 * k)) & 0b11111 == 0 {
             mask |= 1 << k;
         }
     }
@@ -213,18 +252,23 @@ impl FormFactors for HemicubeFormFactors<'_> {
         let eye = shooter.centroid;
         // Geometry closer than this along a face's axis is clipped (relative to the shooter).
         let near = 1e-3 * shooter.area.sqrt();
-        let local = |p: Vec3| frame.to_local(p - eye);
 
         // Everything in front of the shooter's plane, in shooter-local coordinates, culled
         // source triangle by source triangle (its patches lie inside it).
         scratch.drawn.clear();
         for (t, corners) in self.triangles.iter().enumerate() {
-            let mask = face_mask(&corners.map(local), near);
+            let (l, codes) = to_local(&frame, eye, near, corners);
+            let mask = face_mask(&l, &codes);
             if mask == 0 {
                 continue;
             }
             let Some(tp) = self.patches.triangles[t] else {
-                scratch.drawn.push((corners.map(local), OCCLUDER, mask));
+                scratch.drawn.push(Drawn {
+                    corners: l,
+                    codes,
+                    id: OCCLUDER,
+                    mask,
+                });
                 continue;
             };
             for j in tp.first as usize..(tp.first + tp.count()) as usize {
@@ -239,10 +283,15 @@ impl FormFactors for HemicubeFormFactors<'_> {
                 } else {
                     continue;
                 };
-                let l = p.corners.map(local);
-                let patch_mask = mask & face_mask(&l, near);
+                let (l, codes) = to_local(&frame, eye, near, &p.corners);
+                let patch_mask = mask & face_mask(&l, &codes);
                 if patch_mask != 0 {
-                    scratch.drawn.push((l, id, patch_mask));
+                    scratch.drawn.push(Drawn {
+                        corners: l,
+                        codes,
+                        id,
+                        mask: patch_mask,
+                    });
                 }
             }
         }
@@ -263,9 +312,12 @@ impl FormFactors for HemicubeFormFactors<'_> {
                 inv_depth: &mut scratch.inv_depth[offset..offset + cells],
                 item: &mut scratch.item[offset..offset + cells],
             };
-            for (l, id, mask) in &scratch.drawn {
-                if mask & (1 << k) != 0 {
-                    target.draw(l.map(|v| face.to_face(v)), *id);
+            for d in &scratch.drawn {
+                if d.mask & (1 << k) != 0 {
+                    let [a, b, c] = d.corners;
+                    let codes = d.codes.map(|c| (c >> (5 * k)) as u8 & 0b11111);
+                    let tri = [face.to_face(a), face.to_face(b), face.to_face(c)];
+                    target.draw(tri, codes, d.id);
                 }
             }
             offset += cells;
@@ -273,8 +325,8 @@ impl FormFactors for HemicubeFormFactors<'_> {
 
         row.fill(0.0);
         for (&id, &df) in scratch.item.iter().zip(&self.cube.delta) {
-            if (id as usize) < row.len() {
-                row[id as usize] += df;
+            if let Some(f) = row.get_mut(id as usize) {
+                *f += df;
             }
         }
     }
@@ -305,9 +357,9 @@ impl FaceTarget<'_> {
         }
     }
 
-    /// Clips the view-space triangle to the face's view volume and rasterises it.
-    fn draw(&mut self, tri: [Vec3; 3], id: u32) {
-        let codes = tri.map(|v| outcode(v, self.near, self.b_min));
+    /// Clips the view-space triangle, whose corners have the [`outcode`]s `codes`, to the
+    /// face's view volume and rasterises it.
+    fn draw(&mut self, tri: [Vec3; 3], codes: [u8; 3], id: u32) {
         if codes[0] & codes[1] & codes[2] != 0 {
             return;
         }
@@ -370,14 +422,17 @@ impl FaceTarget<'_> {
         let max_x = p0.x.max(p1.x).max(p2.x);
         let min_y = p0.y.min(p1.y).min(p2.y);
         let max_y = p0.y.max(p1.y).max(p2.y);
-        let c0 = ((min_x - 0.5).ceil().max(0.0)) as usize;
-        let c1 = ((max_x - 0.5).floor()).min(self.width as f32 - 1.0);
-        let r0 = ((min_y - 0.5).ceil().max(0.0)) as usize;
-        let r1 = ((max_y - 0.5).floor()).min(self.rows as f32 - 1.0);
-        if c1 < c0 as f32 || r1 < r0 as f32 {
+        // The cells whose centres lie in the bounding box.
+        if max_x < 0.5 || max_y < 0.5 {
             return;
         }
-        let (c1, r1) = (c1 as usize, r1 as usize);
+        let c0 = ceil_index(min_x - 0.5);
+        let c1 = floor_index(max_x - 0.5).min(self.width - 1);
+        let r0 = ceil_index(min_y - 0.5);
+        let r1 = floor_index(max_y - 0.5).min(self.rows - 1);
+        if c1 < c0 || r1 < r0 {
+            return;
+        }
         // Edge functions w_k(x, y) = a x + b y + c (opposite vertex k, ≥ 0 inside), and the
         // plane of 1/depth, Σ_k w_k z_k / area, in the same form.
         let edge = |p: Vec3, q: Vec3| Vec3::new(p.y - q.y, q.x - p.x, p.x * q.y - p.y * q.x);
@@ -403,19 +458,39 @@ impl FaceTarget<'_> {
             if lo > hi {
                 continue;
             }
-            let first = ((lo - 0.5).ceil() as usize).max(c0);
-            let last = ((hi - 0.5).floor() as usize).min(c1);
-            let base = r * self.width;
+            let first = ceil_index(lo - 0.5).max(c0);
+            let last = floor_index(hi - 0.5).min(c1);
+            if first > last {
+                continue;
+            }
+            let cells = r * self.width + first..=r * self.width + last;
             let mut d = depth.x * (first as f32 + 0.5) + depth.y * y + depth.z;
-            for k in base + first..=base + last {
-                if d > self.inv_depth[k] {
-                    self.inv_depth[k] = d;
-                    self.item[k] = id;
+            for (z, item) in self.inv_depth[cells.clone()]
+                .iter_mut()
+                .zip(&mut self.item[cells])
+            {
+                if d > *z {
+                    *z = d;
+                    *item = id;
                 }
                 d += depth.x;
             }
         }
     }
+}
+
+/// `x.ceil()` as an index: 0 for x ≤ 0 (exact for |x| < 2²⁴; no call into libm, which is
+/// what `f32::ceil` compiles to without SSE4.1).
+#[inline(always)]
+fn ceil_index(x: f32) -> usize {
+    let t = x as i32;
+    (t + ((t as f32) < x) as i32).max(0) as usize
+}
+
+/// `x.floor()` as an index: 0 for x < 0.
+#[inline(always)]
+fn floor_index(x: f32) -> usize {
+    (x as i32).max(0) as usize
 }
 
 #[cfg(test)]

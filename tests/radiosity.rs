@@ -1,6 +1,6 @@
 //! Radiosity against closed forms: the lecture's Jacobi / Gauss-Seidel tables, form factors of
 //! standard configurations for both estimators, the closed furnace box, an emitter above a
-//! black floor, reciprocity and determinism.
+//! black floor, overshooting, reciprocity and determinism.
 
 use glam::Vec3;
 use kiln::math::Rgb;
@@ -333,6 +333,43 @@ fn closed_furnace_box() {
         assert!(s.residual <= settings.tolerance);
         assert!(s.row_sums.max <= 1.0 + 1e-3);
     }
+}
+
+#[test]
+fn overshooting_converges_to_plain_shooting_in_fewer_shots() {
+    // A bright furnace (albedo 0.8: many bounces), where shooting has the most to gain. Both
+    // runs stop at the same residual, so they agree to about the tolerance times the
+    // interreflection factor 1 / (1 − ρ) = 5.
+    let scene = QuadScene::closed_box(1.0, QuadMaterial::emitter(Rgb::splat(0.8), Rgb::WHITE))
+        .load("overshoot");
+    let run = |overshoot: f32| {
+        let settings = RadiositySettings {
+            patch_size: 0.25,
+            hemicube_resolution: 32,
+            overshoot,
+            ..Default::default()
+        };
+        solve(&scene, &settings, &|_| {}).unwrap()
+    };
+    let (plain, over) = (run(0.0), run(RadiositySettings::default().overshoot));
+    println!(
+        "furnace ρ = 0.8: plain {} shots, overshooting {} shots",
+        plain.stats.shots, over.stats.shots
+    );
+    assert!(over.stats.residual <= 1e-3 && plain.stats.residual <= 1e-3);
+    assert!(
+        over.stats.shots * 4 < plain.stats.shots * 3,
+        "{} vs {} shots",
+        over.stats.shots,
+        plain.stats.shots
+    );
+    let exact = PI / (1.0 - 0.8);
+    for (a, b) in plain.patch_irradiance.iter().zip(&over.patch_irradiance) {
+        let (a, b) = (a.total().average() as f64, b.total().average() as f64);
+        assert!((a - b).abs() < 0.01 * exact, "{a} vs {b}");
+    }
+    let total = mean_over_patches(&over, |i| over.patch_irradiance[i].total().average() as f64);
+    assert!((total - exact).abs() < 0.01 * exact, "{total} vs {exact}");
 }
 
 /// Barycentrics (b1, b2) of `p` in the scene triangle containing it, with its id.

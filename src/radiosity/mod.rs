@@ -97,9 +97,9 @@ pub struct RadiositySettings {
     pub form_factors: FormFactorMethod,
     /// Default [`Solver::Shooting`].
     pub solver: Solver,
-    /// Stop when the residual drops to this: the unshot power relative to the initial unshot
-    /// power (shooting), or the relative change of B per sweep (Jacobi, Gauss-Seidel).
-    /// Default 1e-3.
+    /// Stop when the residual drops to this: the (absolute) unshot power relative to the
+    /// initial unshot power (shooting), or the relative change of B per sweep (Jacobi,
+    /// Gauss-Seidel). Default 1e-3.
     pub tolerance: f32,
     /// Most steps: sweeps (Jacobi, Gauss-Seidel) or steps of `shooters_per_step` shots.
     /// Default 100 000.
@@ -107,6 +107,11 @@ pub struct RadiositySettings {
     /// Patches shot together (rows computed in parallel) per shooting step; a fixed number,
     /// so results do not depend on the thread count. Default 16.
     pub shooters_per_step: usize,
+    /// Shooting's overshooting factor ω ≥ 0 (dimensionless): each shooter also shoots ω times
+    /// the reflected light it would gather from the unshot light it sees; 0 is plain
+    /// shooting, 1 the one-bounce estimate. Default 1.5 (about half the shots of plain
+    /// shooting in the Cornell box).
+    pub overshoot: f32,
     /// Points per patch for punctual/directional direct light. Default 16.
     pub direct_samples: u32,
     /// Point pairs per patch pair for ray-cast form factors. Default 16.
@@ -135,6 +140,7 @@ impl Default for RadiositySettings {
             tolerance: 1e-3,
             max_iterations: 100_000,
             shooters_per_step: 16,
+            overshoot: 1.5,
             direct_samples: 16,
             raycast_samples: 16,
             ambient: false,
@@ -280,6 +286,7 @@ fn run_solver(
                 tolerance: settings.tolerance,
                 max_steps: settings.max_iterations,
                 shooters_per_step: settings.shooters_per_step,
+                overshoot: settings.overshoot,
                 add_ambient: settings.ambient,
             };
             let mut outcome = shooting::shoot(ff, &input, progress);

@@ -6,9 +6,28 @@
 //! O(patches).
 //!
 //! Each step shoots the `shooters_per_step` patches with the most unshot power at once: their
-//! rows are computed in parallel, then applied in order of decreasing power, so the result
-//! does not depend on the thread count (the step size is a setting, never the thread count).
-//! A step of 1 is the textbook one-shooter-at-a-time loop.
+//! rows are computed in parallel, then applied in order of decreasing power, each shooter
+//! shooting what is unshot at that moment, so the result does not depend on the thread count
+//! (the step size is a setting, never the thread count). A step of 1 is the textbook
+//! one-shooter-at-a-time loop.
+//!
+//! # Overshooting
+//! A patch shot now will receive more light later, from the patches still holding unshot
+//! light, and will have to be shot again. Overshooting (Feda & Purgathofer 1992) shoots that
+//! light ahead: the shooter's row also gives the irradiance it would gather from the unshot
+//! reflected radiosity it sees, G_i = Σ_j F_ij ΔB_j, so it shoots ΔB_i + ω ρ_i G_i and keeps
+//! the unshot radiosity −ω ρ_i G_i, which is cancelled when that light does arrive. Unshot
+//! radiosity may thus be negative; the bookkeeping is exact whatever ω, so the solution
+//! converges to the same B, in fewer shots: with ω = 1 (the one-bounce estimate) the Cornell
+//! box reaches residual 1e-3 in about 40% fewer shots, with ω = 1.5 (which also anticipates
+//! some of the further bounces) in about 50% fewer; ω = 0 is plain shooting, and ω ≳ 2.5
+//! overshoots so far that convergence slows or fails. Emitted light is never overshot, so
+//! that direct and indirect stay apart.
+//!
+//! # Residual
+//! The unshot power Σ_i |ΔB_i| A_i (per channel, averaged over the channels) relative to the
+//! initial unshot power: the absolute value counts overshot (negative) light as unfinished
+//! too, so overshooting cannot make the residual look smaller than the work left.
 //!
 //! The *ambient term* (Cohen et al.) estimates, for display of an unfinished solution, the
 //! light that the unshot radiosity will still deliver: ambient = R · Σ ΔB_i A_i / Σ A_i with
@@ -31,6 +50,8 @@ pub(crate) struct ShootingInput<'a> {
     /// Most steps.
     pub max_steps: usize,
     pub shooters_per_step: usize,
+    /// Overshooting factor ω (dimensionless, ≥ 0; see the module documentation).
+    pub overshoot: f32,
     pub add_ambient: bool,
 }
 
@@ -56,8 +77,10 @@ pub(crate) fn shoot(
         .zip(input.punctual)
         .map(|(p, &e)| p.albedo * e)
         .collect();
-    let power =
-        |e: &[Rgb], r: &[Rgb], i: usize| (e[i] + r[i]).average() as f64 * patches[i].area as f64;
+    // Unshot power (W): |unshot radiosity| × area, averaged over the channels.
+    let power = |e: &[Rgb], r: &[Rgb], i: usize| {
+        (e[i] + r[i]).map(f32::abs).average() as f64 * patches[i].area as f64
+    };
     let total_unshot = |e: &[Rgb], r: &[Rgb]| (0..n).map(|i| power(e, r, i)).sum::<f64>();
     let initial = total_unshot(&unshot_emitted, &unshot_reflected);
 
@@ -83,25 +106,15 @@ pub(crate) fn shoot(
         if candidates.is_empty() {
             break;
         }
-        let shots: Vec<(usize, Rgb, Rgb)> = candidates
-            .iter()
-            .map(|&(_, i)| {
-                let i = i as usize;
-                let shot = (i, unshot_emitted[i], unshot_reflected[i]);
-                unshot_emitted[i] = Rgb::BLACK;
-                unshot_reflected[i] = Rgb::BLACK;
-                shot
-            })
-            .collect();
 
         // The shooters' rows, in parallel.
         let started = Instant::now();
-        let rows: Vec<Row> = shots
+        let rows: Vec<Row> = candidates
             .par_iter()
             .map_init(
                 || (ff.scratch(), vec![0.0f32; n]),
-                |(scratch, row), &(i, _, _)| {
-                    ff.row(i, scratch, row);
+                |(scratch, row), &(_, i)| {
+                    ff.row(i as usize, scratch, row);
                     let receivers: Vec<(u32, f32)> = row
                         .iter()
                         .enumerate()
@@ -116,7 +129,22 @@ pub(crate) fn shoot(
         form_factor_seconds += started.elapsed().as_secs_f64();
 
         // Shoot, in order.
-        for (&(i, emitted, reflected), row) in shots.iter().zip(&rows) {
+        for (&(_, i), row) in candidates.iter().zip(&rows) {
+            let i = i as usize;
+            let emitted = std::mem::replace(&mut unshot_emitted[i], Rgb::BLACK);
+            let mut reflected = unshot_reflected[i];
+            let mut overshot = Rgb::BLACK;
+            if input.overshoot > 0.0 {
+                // The irradiance G_i (W/m²) that i would gather from the unshot reflected
+                // radiosity it sees.
+                let mut gathered = Rgb::BLACK;
+                for &(j, f) in &row.receivers {
+                    gathered += unshot_reflected[j as usize] * f;
+                }
+                overshot = patches[i].albedo * gathered * input.overshoot;
+                reflected += overshot;
+            }
+            unshot_reflected[i] = Rgb::BLACK - overshot;
             let a_i = patches[i].area;
             for &(j, f) in &row.receivers {
                 let j = j as usize;

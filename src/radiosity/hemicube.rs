@@ -437,22 +437,21 @@ impl FaceTarget<'_> {
         // plane of 1/depth, Σ_k w_k z_k / area, in the same form.
         let edge = |p: Vec3, q: Vec3| Vec3::new(p.y - q.y, q.x - p.x, p.x * q.y - p.y * q.x);
         let e = [edge(p1, p2), edge(p2, p0), edge(p0, p1)];
-        let depth = (e[0] * p0.z + e[1] * p1.z + e[2] * p2.z) / area;
-        // Cell centres this close outside an edge (in cells) still count, so that edges shared
-        // by two triangles never leave a crack; the depth test settles the overlap.
-        const SLACK: f32 = 1e-4;
+        let depth = (e[0] * p0.z + e[1] * p1.z + e[2] * p2.z) * (1.0 / area);
+        let bounds = e.map(Bound::of);
         for r in r0..=r1 {
             let y = r as f32 + 0.5;
             // The span of x where all three edge functions are ≥ 0.
             let (mut lo, mut hi) = (c0 as f32 + 0.5, c1 as f32 + 0.5);
-            for ek in &e {
-                let c = ek.y * y + ek.z;
-                if ek.x > 0.0 {
-                    lo = lo.max(-c / ek.x - SLACK);
-                } else if ek.x < 0.0 {
-                    hi = hi.min(-c / ek.x + SLACK);
-                } else if c < 0.0 {
-                    hi = f32::NEG_INFINITY;
+            for bound in &bounds {
+                match *bound {
+                    Bound::Left { m, q } => lo = lo.max(m * y + q - SLACK),
+                    Bound::Right { m, q } => hi = hi.min(m * y + q + SLACK),
+                    Bound::Horizontal { b, c } => {
+                        if b * y + c < 0.0 {
+                            hi = f32::NEG_INFINITY;
+                        }
+                    }
                 }
             }
             if lo > hi {
@@ -475,6 +474,41 @@ impl FaceTarget<'_> {
                 }
                 d += depth.x;
             }
+        }
+    }
+}
+
+/// Cell centres this close outside an edge (in cells) still count, so that edges shared by two
+/// triangles never leave a crack; the depth test settles the overlap.
+const SLACK: f32 = 1e-4;
+
+/// How an edge function w(x, y) = a x + b y + c of a screen-space triangle (≥ 0 inside) bounds
+/// each scan line y.
+#[derive(Clone, Copy)]
+enum Bound {
+    /// a > 0: inside where x ≥ m y + q.
+    Left { m: f32, q: f32 },
+    /// a < 0: inside where x ≤ m y + q.
+    Right { m: f32, q: f32 },
+    /// a = 0: inside the whole scan line where b y + c ≥ 0, else nowhere.
+    Horizontal { b: f32, c: f32 },
+}
+
+impl Bound {
+    /// The bound of edge (a, b, c). The line x = m y + q comes out bit for bit the same for the
+    /// edge (−a, −b, −c) that the neighbouring triangle has along a shared edge, so the two
+    /// spans meet exactly (up to [`SLACK`]).
+    fn of(e: Vec3) -> Bound {
+        let (a, b, c) = (e.x, e.y, e.z);
+        if a == 0.0 {
+            return Bound::Horizontal { b, c };
+        }
+        let inv = 1.0 / a;
+        let (m, q) = (-(b * inv), -(c * inv));
+        if a > 0.0 {
+            Bound::Left { m, q }
+        } else {
+            Bound::Right { m, q }
         }
     }
 }

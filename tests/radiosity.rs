@@ -284,9 +284,10 @@ fn mean_over_patches(sol: &RadiositySolution, f: impl Fn(usize) -> f64) -> f64 {
     s / a
 }
 
-fn furnace_scene() -> Scene {
+/// The closed unit box, every face of albedo `albedo` emitting radiance 1.
+fn furnace_scene(albedo: f32) -> Scene {
     let mut s = SceneBuilder::new();
-    let wall = s.material(MaterialDesc::diffuse(Rgb::splat(0.5)).emitting(Rgb::WHITE));
+    let wall = s.material(MaterialDesc::diffuse(Rgb::splat(albedo)).emitting(Rgb::WHITE));
     s.cuboid(&Cuboid::new(Vec3::ZERO, Vec3::ONE), Facing::Inward, wall);
     s.load("furnace").unwrap()
 }
@@ -295,7 +296,7 @@ fn furnace_scene() -> Scene {
 fn closed_furnace_box() {
     // Every wall: albedo 0.5, emitted radiance 1. Direct irradiance π everywhere; total
     // πLe / (1 − ρ) = 2π.
-    let scene = furnace_scene();
+    let scene = furnace_scene(0.5);
     for (ff, solver) in [
         (FormFactorMethod::Hemicube, Solver::Shooting),
         (FormFactorMethod::Hemicube, Solver::GaussSeidel),
@@ -348,8 +349,7 @@ fn overshooting_converges_to_plain_shooting_in_fewer_shots() {
     // A bright furnace (albedo 0.8: many bounces), where shooting has the most to gain. Both
     // runs stop at the same residual, so they agree to about the tolerance times the
     // interreflection factor 1 / (1 − ρ) = 5.
-    let scene = QuadScene::closed_box(1.0, QuadMaterial::emitter(Rgb::splat(0.8), Rgb::WHITE))
-        .load("overshoot");
+    let scene = furnace_scene(0.8);
     let run = |overshoot: f32| {
         let settings = RadiositySettings {
             patch_size: 0.25,

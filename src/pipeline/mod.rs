@@ -359,6 +359,7 @@ fn radiosity_lightmap(
     drop(counter);
     progress.finish(stage);
     let mut report = json!(solution.stats);
+    report["texels_per_patch"] = texels_per_patch(scene, layout, &solution.patches);
     let specular = compare::specular_meshes(scene);
     if !specular.is_empty() {
         let note = format!(
@@ -371,6 +372,36 @@ fn radiosity_lightmap(
         report["outside_model"] = json!(note);
     }
     Ok((lightmap, stats, report))
+}
+
+/// How many atlas texels each patch covers (those with a sample on its front face), as
+/// statistics for the report: texels per patch (min, mean, max) and the patches no texel
+/// samples, which the light map cannot show (patches much smaller than texels).
+fn texels_per_patch(
+    scene: &Scene,
+    layout: &crate::lightmap::TexelLayout,
+    patches: &crate::radiosity::PatchSet,
+) -> serde_json::Value {
+    let mut count = vec![0usize; patches.len()];
+    let mut last_texel = vec![usize::MAX; patches.len()];
+    for t in 0..layout.texel_count() {
+        for s in layout.texel_samples(t) {
+            let (b1, b2) = scene.triangles[s.triangle as usize].barycentrics(s.position);
+            if let Some(k) = patches.front_patch_at(s.triangle, b1, b2) {
+                let k = k as usize;
+                if last_texel[k] != t {
+                    last_texel[k] = t;
+                    count[k] += 1;
+                }
+            }
+        }
+    }
+    json!({
+        "min": count.iter().min().copied().unwrap_or(0),
+        "mean": count.iter().sum::<usize>() as f64 / count.len().max(1) as f64,
+        "max": count.iter().max().copied().unwrap_or(0),
+        "patches_without_texels": count.iter().filter(|&&c| c == 0).count(),
+    })
 }
 
 /// One page of one component as an image.

@@ -162,6 +162,18 @@ impl PatchSet {
         }
     }
 
+    /// Index of the front-face patch that contains barycentrics (b1, b2) of scene triangle
+    /// `triangle`; `None` for triangles that are not patches.
+    pub fn front_patch_at(&self, triangle: u32, b1: f32, b2: f32) -> Option<u32> {
+        let tp = self.triangles.get(triangle as usize).copied().flatten()?;
+        let n = tp.n;
+        let (x, y) = (b1.clamp(0.0, 1.0) * n as f32, b2.clamp(0.0, 1.0) * n as f32);
+        let i = (x.floor() as u32).min(n - 1);
+        let j = (y.floor() as u32).min(n - 1 - i);
+        let downward = (x - i as f32) + (y - j as f32) > 1.0 && i + j + 1 < n;
+        Some(tp.first + sub_triangle_index(i, j, downward, n))
+    }
+
     pub fn len(&self) -> usize {
         self.patches.len()
     }

@@ -6,7 +6,7 @@
 //! is continuous across the edges of a subdivided quad — and a point is interpolated
 //! barycentrically between the three vertices of its sub-triangle.
 
-use super::patches::{sub_triangle_index, PatchSet, Side};
+use super::patches::{PatchSet, Side};
 use super::RadiosityStats;
 use crate::math::Rgb;
 use crate::scene::Scene;
@@ -165,18 +165,7 @@ impl RadiositySolution {
     /// The irradiance of the front-face patch containing (b1, b2) of `triangle`, unsmoothed;
     /// `None` for triangles that are not patches.
     pub fn patch_irradiance_at(&self, triangle: u32, b1: f32, b2: f32) -> Option<Irradiance> {
-        let tp = self
-            .patches
-            .triangles
-            .get(triangle as usize)
-            .copied()
-            .flatten()?;
-        let n = tp.n;
-        let (x, y) = (b1.clamp(0.0, 1.0) * n as f32, b2.clamp(0.0, 1.0) * n as f32);
-        let i = (x.floor() as u32).min(n - 1);
-        let j = (y.floor() as u32).min(n - 1 - i);
-        let downward = (x - i as f32) + (y - j as f32) > 1.0 && i + j + 1 < n;
-        let k = tp.first + sub_triangle_index(i, j, downward, n);
+        let k = self.patches.front_patch_at(triangle, b1, b2)?;
         Some(self.patch_irradiance[k as usize])
     }
 }

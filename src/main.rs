@@ -2,7 +2,8 @@
 
 use clap::{Parser, Subcommand};
 use kiln::pipeline::{
-    self, BakeOptions, Method, PhotonIndirect, Progress, Quality, RenderIndirect, RenderOptions,
+    self, BakeOptions, CameraChoice, Method, PhotonIndirect, Progress, Quality, RenderIndirect,
+    RenderOptions,
 };
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -61,9 +62,10 @@ struct RenderArgs {
     /// Baked light maps [default: baked/<scene name>/; baked first if missing].
     #[arg(long)]
     lightmaps: Option<PathBuf>,
-    /// Camera index in the glTF file (a framing camera when the scene has none).
-    #[arg(long, default_value_t = 0)]
-    camera: usize,
+    /// Camera: its index among the glTF file's cameras or its name (a framing camera when the
+    /// scene has none).
+    #[arg(long, default_value = "0")]
+    camera: CameraChoice,
     #[arg(long, default_value_t = 512)]
     width: u32,
     #[arg(long, default_value_t = 512)]

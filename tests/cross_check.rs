@@ -2,7 +2,8 @@
 //! maps agree per wall, and rendering with the baked maps agrees with the path tracer.
 
 use kiln::pipeline::{
-    run_bake, run_render, BakeOptions, Method, Progress, Quality, RenderIndirect, RenderOptions,
+    run_bake, run_render, BakeOptions, CameraChoice, Method, Progress, Quality, RenderIndirect,
+    RenderOptions,
 };
 use std::path::{Path, PathBuf};
 
@@ -90,7 +91,7 @@ fn lightmap_render_agrees_with_the_path_tracer() {
             &RenderOptions {
                 scene: cornell(),
                 lightmaps: Some(baked.clone()),
-                camera: 0,
+                camera: CameraChoice::Index(0),
                 width: 48,
                 height: 48,
                 spp,

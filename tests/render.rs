@@ -474,3 +474,41 @@ fn shadow_ray_geometry_keeps_off_the_surface() {
     );
     assert_eq!(l, Rgb::BLACK);
 }
+
+#[test]
+fn cameras_are_chosen_by_index_or_name() {
+    use kiln::pipeline::{run_render, CameraChoice, Progress, RenderIndirect, RenderOptions};
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.gltf");
+    let out = std::env::temp_dir().join(format!("kiln-camera-{}", std::process::id()));
+    let render = |camera: &str| {
+        run_render(
+            &RenderOptions {
+                scene: scene.clone(),
+                lightmaps: None,
+                camera: camera.parse().unwrap(),
+                width: 8,
+                height: 8,
+                spp: 1,
+                out: Some(out.join("render.png")),
+                indirect: RenderIndirect::None,
+                seed: 1,
+                photons: 0,
+            },
+            &mut Progress::new(true),
+        )
+    };
+    assert_eq!("2".parse::<CameraChoice>().unwrap(), CameraChoice::Index(2));
+    let image = |camera: &str| kiln::output::read_exr(&render(camera).unwrap()[0]).unwrap();
+    assert_eq!(
+        image("camera"),
+        image("0"),
+        "the shipped camera is named \"camera\""
+    );
+    let err = render("nope").unwrap_err().to_string();
+    assert!(
+        err.contains("cornell-box.gltf") && err.contains("no camera named \"nope\""),
+        "{err}"
+    );
+    assert!(render("7").is_err());
+    std::fs::remove_dir_all(&out).unwrap();
+}

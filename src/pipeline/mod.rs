@@ -11,7 +11,9 @@ mod unwrap;
 pub use compare::run_compare;
 pub use estimators::{sample_position, PhotonEstimator, PhotonIndirect, RadiosityEstimator};
 pub use progress::{peak_memory_mib, Progress, Stage, StageTiming};
-pub use render::{compare_images, load_lightmap, run_render, RenderIndirect, RenderOptions};
+pub use render::{
+    compare_images, load_lightmap, run_render, CameraChoice, RenderIndirect, RenderOptions,
+};
 pub use unwrap::{unwrap, SceneAtlas};
 
 use crate::error::{Error, Result};

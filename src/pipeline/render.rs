@@ -28,6 +28,58 @@ pub enum RenderIndirect {
     None,
 }
 
+/// Which of the scene's cameras to render from (`--camera NAME|INDEX`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum CameraChoice {
+    /// Index among the glTF file's cameras, in node order.
+    Index(usize),
+    /// The camera node's (or camera's) name.
+    Name(String),
+}
+
+impl std::str::FromStr for CameraChoice {
+    type Err = std::convert::Infallible;
+
+    /// A number is an index, anything else a name.
+    fn from_str(s: &str) -> std::result::Result<CameraChoice, Self::Err> {
+        Ok(s.parse()
+            .map(CameraChoice::Index)
+            .unwrap_or_else(|_| CameraChoice::Name(s.to_string())))
+    }
+}
+
+impl CameraChoice {
+    /// The index in `scene.cameras`; a name the scene does not have is bad input, and the
+    /// error lists the names it has. (An index past the cameras is reported by the renderer.)
+    fn resolve(&self, scene: &Scene) -> Result<usize> {
+        match self {
+            CameraChoice::Index(i) => Ok(*i),
+            CameraChoice::Name(name) => scene
+                .cameras
+                .iter()
+                .position(|c| &c.name == name)
+                .ok_or_else(|| {
+                    let names: Vec<String> = scene
+                        .cameras
+                        .iter()
+                        .map(|c| format!("\"{}\"", c.name))
+                        .collect();
+                    Error::input(
+                        &scene.source,
+                        format!(
+                            "no camera named \"{name}\" (the scene's cameras: {})",
+                            if names.is_empty() {
+                                "none".to_string()
+                            } else {
+                                names.join(", ")
+                            }
+                        ),
+                    )
+                }),
+        }
+    }
+}
+
 /// Everything `kiln render` is asked to do.
 #[derive(Clone, Debug)]
 pub struct RenderOptions {
@@ -35,7 +87,7 @@ pub struct RenderOptions {
     /// Baked folder with `report.json` and `photon/indirect.exr` (or `radiosity/`);
     /// `baked/<scene>/` when `None`.
     pub lightmaps: Option<PathBuf>,
-    pub camera: usize,
+    pub camera: CameraChoice,
     pub width: u32,
     pub height: u32,
     pub spp: u32,
@@ -149,6 +201,7 @@ pub fn run_render(opts: &RenderOptions, progress: &mut Progress) -> Result<Vec<P
     let stage = progress.stage("load", 0);
     let scene = crate::scene::load(&opts.scene)?;
     progress.finish(stage);
+    let camera = opts.camera.resolve(&scene)?;
 
     let lookup;
     let gathered;
@@ -185,7 +238,7 @@ pub fn run_render(opts: &RenderOptions, progress: &mut Progress) -> Result<Vec<P
         RenderIndirect::None => IndirectMode::None,
     };
     let settings = RenderSettings {
-        camera: opts.camera,
+        camera,
         width: opts.width,
         height: opts.height,
         spp: opts.spp,

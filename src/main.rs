@@ -85,6 +85,10 @@ struct RenderArgs {
     /// Photons for --indirect gather.
     #[arg(long, default_value_t = 500_000)]
     photons: u64,
+    /// PNG exposure in stops over the automatic one (log-average luminance to middle grey);
+    /// the EXR is unaffected.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    exposure: f32,
 }
 
 /// Default scene of `kiln bake`.
@@ -194,6 +198,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 indirect: args.indirect,
                 seed: args.seed,
                 photons: args.photons,
+                exposure_stops: args.exposure,
             };
             let mut progress = Progress::new(cli.quiet);
             for path in pipeline::run_render(&opts, &mut progress)? {

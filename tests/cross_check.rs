@@ -99,6 +99,7 @@ fn lightmap_render_agrees_with_the_path_tracer() {
                 indirect,
                 seed,
                 photons: 0,
+                exposure_stops: 0.0,
             },
             &mut Progress::new(true),
         )

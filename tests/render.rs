@@ -493,6 +493,7 @@ fn cameras_are_chosen_by_index_or_name() {
                 indirect: RenderIndirect::None,
                 seed: 1,
                 photons: 0,
+                exposure_stops: 0.0,
             },
             &mut Progress::new(true),
         )

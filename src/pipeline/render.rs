@@ -97,6 +97,9 @@ pub struct RenderOptions {
     pub seed: u64,
     /// Photons for `--indirect gather`.
     pub photons: u64,
+    /// Exposure compensation of the PNG in stops (EV) over the automatic exposure, which maps
+    /// the image's log-average luminance to middle grey.
+    pub exposure_stops: f32,
 }
 
 /// Photon-map final gathering at render time.
@@ -268,8 +271,8 @@ pub fn run_render(opts: &RenderOptions, progress: &mut Progress) -> Result<Vec<P
         pixels: image.pixels.iter().map(|c| [c.r, c.g, c.b, 1.0]).collect(),
     };
     output::write_exr(&exr, &rgba).map_err(|e| Error::output(&exr, e))?;
-    output::write_png_preview(&png, &rgba, output::auto_exposure(&rgba))
-        .map_err(|e| Error::output(&png, e))?;
+    let exposure = output::auto_exposure(&rgba) * opts.exposure_stops.exp2();
+    output::write_png_preview(&png, &rgba, exposure).map_err(|e| Error::output(&png, e))?;
     let report = exr.with_extension("json");
     output::write_report(
         &report,
@@ -280,6 +283,8 @@ pub fn run_render(opts: &RenderOptions, progress: &mut Progress) -> Result<Vec<P
             "height": opts.height,
             "spp": opts.spp,
             "seed": opts.seed,
+            "png_exposure": exposure,
+            "png_exposure_stops": opts.exposure_stops,
             "stats": image.stats,
         }),
     )

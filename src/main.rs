@@ -5,6 +5,7 @@ use kiln::pipeline::{
     self, BakeOptions, CameraChoice, Method, PhotonIndirect, Progress, Quality, RenderIndirect,
     RenderOptions,
 };
+use kiln::radiosity::{FormFactorMethod, Solver};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -126,6 +127,17 @@ struct BakeArgs {
     /// Radiosity hemicube resolution (cells per side of the top face).
     #[arg(long, default_value_t = 128)]
     hemicube: usize,
+    /// Radiosity form factors: the lecture's hemicube, or ray-cast point-to-polygon.
+    #[arg(long, value_enum, default_value_t = FormFactorMethod::Hemicube)]
+    form_factors: FormFactorMethod,
+    /// Radiosity solver: progressive shooting (matrix-free), or Jacobi / Gauss-Seidel
+    /// gathering with an explicit form-factor matrix (4n² bytes for n patches).
+    #[arg(long, value_enum, default_value_t = Solver::Shooting)]
+    solver: Solver,
+    /// Radiosity stopping residual: unshot power over the initial (shooting), or the relative
+    /// change per sweep (Jacobi, Gauss-Seidel).
+    #[arg(long, default_value_t = 1e-3)]
+    tolerance: f32,
     /// Indirect light: final gathering, or the photon density estimate (fast preview).
     #[arg(long, value_enum, default_value_t = PhotonIndirect::Gather)]
     indirect: PhotonIndirect,
@@ -173,6 +185,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 indirect: args.indirect,
                 patch_size: args.patch_size,
                 hemicube: args.hemicube,
+                form_factors: args.form_factors,
+                solver: args.solver,
+                tolerance: args.tolerance,
                 ..BakeOptions::new(args.scene)
             };
             let mut progress = Progress::new(cli.quiet);

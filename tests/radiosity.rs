@@ -523,3 +523,31 @@ fn deterministic_across_thread_counts() {
         );
     }
 }
+
+#[test]
+fn a_bake_uses_the_chosen_form_factors_and_solver() {
+    use kiln::pipeline::{run_bake, BakeOptions, Method, Progress, Quality};
+    let source = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.gltf");
+    let out = std::env::temp_dir().join(format!("kiln-radiosity-choice-{}", std::process::id()));
+    let baked = run_bake(
+        &BakeOptions {
+            out: Some(out.clone()),
+            method: Method::Radiosity,
+            quality: Quality::Preview,
+            texels_per_unit: Some(40.0),
+            patch_size: 0.1,
+            form_factors: FormFactorMethod::RayCast,
+            solver: Solver::GaussSeidel,
+            tolerance: 1e-4,
+            ..BakeOptions::new(source)
+        },
+        &mut Progress::new(true),
+    )
+    .unwrap();
+    let r = &baked.report["radiosity"];
+    assert_eq!(r["form_factors"], "RayCast", "{r}");
+    assert_eq!(r["solver"], "GaussSeidel", "{r}");
+    assert!(r["residual"].as_f64().unwrap() <= 1e-4, "{r}");
+    assert!(out.join("radiosity/total.exr").is_file());
+    std::fs::remove_dir_all(&out).unwrap();
+}

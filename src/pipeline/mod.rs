@@ -22,6 +22,7 @@ use crate::lightmap::lookup::LightmapLookup;
 use crate::lightmap::{AtlasSettings, DEFAULT_TEXELS_PER_UNIT};
 use crate::output::{self, OutputDir, RgbaImage};
 use crate::photon::{trace_photons, PhotonSettings};
+use crate::radiosity::{FormFactorMethod, RadiositySettings, Solver};
 use crate::scene::Scene;
 use serde_json::json;
 use std::path::{Path, PathBuf};
@@ -105,11 +106,16 @@ pub struct BakeOptions {
     /// Radiosity patch size (m) and hemicube resolution (cells per side).
     pub patch_size: f32,
     pub hemicube: usize,
+    /// Radiosity form factors, solver and its stopping residual.
+    pub form_factors: FormFactorMethod,
+    pub solver: Solver,
+    pub tolerance: f32,
 }
 
 impl BakeOptions {
     /// The defaults for baking `scene`.
     pub fn new(scene: PathBuf) -> BakeOptions {
+        let radiosity = RadiositySettings::default();
         BakeOptions {
             scene,
             out: None,
@@ -120,8 +126,11 @@ impl BakeOptions {
             max_atlas: 4096,
             seed: 1,
             indirect: PhotonIndirect::Gather,
-            patch_size: crate::radiosity::RadiositySettings::default().patch_size,
-            hemicube: crate::radiosity::RadiositySettings::default().hemicube_resolution,
+            patch_size: radiosity.patch_size,
+            hemicube: radiosity.hemicube_resolution,
+            form_factors: radiosity.form_factors,
+            solver: radiosity.solver,
+            tolerance: radiosity.tolerance,
         }
     }
 }
@@ -337,14 +346,18 @@ fn radiosity_lightmap(
     bake_settings: &BakeSettings,
     progress: &mut Progress,
 ) -> Result<(Lightmap, BakeStats, serde_json::Value)> {
-    let settings = crate::radiosity::RadiositySettings {
+    let settings = RadiositySettings {
         seed: bake_settings.seed,
         patch_size: opts.patch_size,
         hemicube_resolution: opts.hemicube,
-        ..crate::radiosity::RadiositySettings::default()
+        form_factors: opts.form_factors,
+        solver: opts.solver,
+        tolerance: opts.tolerance,
+        ..RadiositySettings::default()
     };
-    let stage = progress.stage("radiosity", 0);
-    let solution = crate::radiosity::solve(scene, &settings, &|_| {})
+    // Progress in thousandths of the way, in log residual, to the tolerance.
+    let stage = progress.stage("radiosity", 1000);
+    let solution = crate::radiosity::solve(scene, &settings, &stage.fraction())
         .map_err(|e| Error::input(&scene.source, format!("radiosity: {e}")))?;
     progress.finish(stage);
     let stage = progress.stage("rad. map", layout.covered_count() as u64);

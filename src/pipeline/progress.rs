@@ -31,6 +31,16 @@ impl Stage {
     pub fn counter(&self) -> impl Fn(u64) + Sync + '_ {
         move |n| self.bar.inc(n)
     }
+
+    /// A closure reporting the fraction done (0 to 1) of a stage started with a total, for
+    /// solvers that know how far they are rather than how much they did.
+    pub fn fraction(&self) -> impl Fn(f32) + Sync + '_ {
+        move |f| {
+            let total = self.bar.length().unwrap_or(0);
+            self.bar
+                .set_position((f.clamp(0.0, 1.0) as f64 * total as f64) as u64)
+        }
+    }
 }
 
 impl Progress {

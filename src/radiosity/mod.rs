@@ -63,7 +63,7 @@ use serde::Serialize;
 use std::time::Instant;
 
 /// How form factors are computed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
 pub enum FormFactorMethod {
     /// The lecture's hemicube at each shooter's centroid (`hemicube_resolution` cells).
     Hemicube,
@@ -73,7 +73,7 @@ pub enum FormFactorMethod {
 }
 
 /// How the radiosity system is solved.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
 pub enum Solver {
     /// Gathering with an explicit matrix, Jacobi sweeps.
     Jacobi,

@@ -138,6 +138,10 @@ struct BakeArgs {
     /// change per sweep (Jacobi, Gauss-Seidel).
     #[arg(long, default_value_t = 1e-3)]
     tolerance: f32,
+    /// Add progressive shooting's ambient term (the light not yet shot, spread evenly) to the
+    /// radiosity indirect map: a preview of a solve stopped early by a loose --tolerance.
+    #[arg(long)]
+    ambient: bool,
     /// Indirect light: final gathering, or the photon density estimate (fast preview).
     #[arg(long, value_enum, default_value_t = PhotonIndirect::Gather)]
     indirect: PhotonIndirect,
@@ -188,6 +192,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 form_factors: args.form_factors,
                 solver: args.solver,
                 tolerance: args.tolerance,
+                ambient: args.ambient,
                 ..BakeOptions::new(args.scene)
             };
             let mut progress = Progress::new(cli.quiet);

@@ -110,6 +110,9 @@ pub struct BakeOptions {
     pub form_factors: FormFactorMethod,
     pub solver: Solver,
     pub tolerance: f32,
+    /// Add shooting's ambient term (the light still unshot) to the radiosity indirect map,
+    /// for a preview of a solve stopped early by a loose tolerance.
+    pub ambient: bool,
 }
 
 impl BakeOptions {
@@ -131,6 +134,7 @@ impl BakeOptions {
             form_factors: radiosity.form_factors,
             solver: radiosity.solver,
             tolerance: radiosity.tolerance,
+            ambient: radiosity.ambient,
         }
     }
 }
@@ -353,6 +357,7 @@ fn radiosity_lightmap(
         form_factors: opts.form_factors,
         solver: opts.solver,
         tolerance: opts.tolerance,
+        ambient: opts.ambient,
         ..RadiositySettings::default()
     };
     // Progress in thousandths of the way, in log residual, to the tolerance.

@@ -435,7 +435,7 @@ pub struct ConvergencePoint {
 }
 
 /// Width of the grid of camera rays that picks the study's points.
-const STUDY_WIDTH: u32 = 32;
+const STUDY_WIDTH: u32 = 24;
 /// Photon counts of the study: the bake's count divided by 2^k for k = STUDY_HALVINGS..=0.
 const STUDY_HALVINGS: u32 = 5;
 /// The study's final gathers use this many times the bake's gather rays, so that the gather's

@@ -58,7 +58,7 @@ fn photon_and_radiosity_agree_per_wall() {
         assert!(Path::new(png).is_file(), "{png}");
     }
     // The photon-map error falls as photons are added: from 1/32 of the photons to all of
-    // them the final gather's RMS difference from radiosity drops (measured 0.13 → 0.08 at
+    // them the final gather's RMS difference from radiosity drops (measured 0.14 → 0.07 at
     // default quality), as does the raw density estimate's.
     let points = summary["photon_convergence"]["points"].as_array().unwrap();
     let error = |i: usize, key: &str| points[i][key].as_f64().unwrap();

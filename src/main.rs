@@ -109,7 +109,8 @@ struct BakeArgs {
     /// Photons to emit [default: from --quality].
     #[arg(long)]
     photons: Option<u64>,
-    /// Light-map texel density in texels per metre [default: 300, lowered for large scenes].
+    /// Light-map texel density in texels per metre [default: 300, lowered for scenes whose
+    /// surface would exceed the quality's texel budget: 1 M preview, 4 M default, 16 M production].
     #[arg(long)]
     texels_per_unit: Option<f32>,
     /// Largest atlas page in texels; more pages are used beyond it.

@@ -57,6 +57,9 @@ pub struct QualitySettings {
     pub samples_per_texel: u32,
     /// Texels between irradiance-cache seeds.
     pub cache_spacing: u32,
+    /// Most texels of surface the default density gives a scene: larger scenes get a
+    /// proportionally lower density (see [`default_density`]).
+    pub texel_budget: f64,
 }
 
 impl Quality {
@@ -68,6 +71,7 @@ impl Quality {
                 area_samples: 4,
                 samples_per_texel: 2,
                 cache_spacing: 4,
+                texel_budget: 1.0e6,
             },
             Quality::Default => QualitySettings {
                 photons: 300_000,
@@ -75,6 +79,7 @@ impl Quality {
                 area_samples: 16,
                 samples_per_texel: 4,
                 cache_spacing: 4,
+                texel_budget: 4.0e6,
             },
             Quality::Production => QualitySettings {
                 photons: 2_000_000,
@@ -82,6 +87,7 @@ impl Quality {
                 area_samples: 64,
                 samples_per_texel: 8,
                 cache_spacing: 2,
+                texel_budget: 16.0e6,
             },
         }
     }
@@ -98,7 +104,7 @@ pub struct BakeOptions {
     /// Overrides the preset's photon count.
     pub photons: Option<u64>,
     /// Light-map density in texels per metre; `None`: [`DEFAULT_TEXELS_PER_UNIT`], lowered
-    /// for large scenes so the atlas holds at most [`TEXEL_BUDGET`] texels of surface.
+    /// for large scenes so the atlas holds at most the quality's texel budget.
     pub texels_per_unit: Option<f32>,
     pub max_atlas: u32,
     pub seed: u64,
@@ -139,19 +145,17 @@ impl BakeOptions {
     }
 }
 
-/// Most texels of surface the default density gives a scene (16 M: about four 4096² pages
-/// once packed); larger scenes get a proportionally lower density.
-pub const TEXEL_BUDGET: f64 = 16.0e6;
-
-/// [`DEFAULT_TEXELS_PER_UNIT`], or less where the scene's surface would exceed
-/// [`TEXEL_BUDGET`] texels at that density.
-pub fn default_density(scene: &Scene) -> f32 {
+/// [`DEFAULT_TEXELS_PER_UNIT`], or less where the scene's surface would exceed `budget` texels
+/// at that density: a room or a street then bakes in the time and memory of a few million
+/// texels (the Cornell box's 2 m² takes 175 k texels at the default density; a 280 m² room
+/// would take 25 M).
+pub fn default_density(scene: &Scene, budget: f64) -> f32 {
     let area: f64 = scene.triangles.iter().map(|t| t.area() as f64).sum();
     let at_default = area * (DEFAULT_TEXELS_PER_UNIT as f64).powi(2);
-    if at_default <= TEXEL_BUDGET {
+    if at_default <= budget {
         DEFAULT_TEXELS_PER_UNIT
     } else {
-        (TEXEL_BUDGET / area).sqrt() as f32
+        (budget / area).sqrt() as f32
     }
 }
 
@@ -193,11 +197,13 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
 
     let texels_per_unit = opts
         .texels_per_unit
-        .unwrap_or_else(|| default_density(&scene));
+        .unwrap_or_else(|| default_density(&scene, q.texel_budget));
     if texels_per_unit < DEFAULT_TEXELS_PER_UNIT && opts.texels_per_unit.is_none() {
         progress.note(&format!(
             "large scene: light-map density lowered to {texels_per_unit:.3} texels/m \
-             (at most {TEXEL_BUDGET} texels of surface; set --texels-per-unit to override)"
+             (at most {:.0} M texels of surface at this quality; set --texels-per-unit to \
+             override)",
+            q.texel_budget / 1e6
         ));
     }
     let stage = progress.stage("atlas", 0);

@@ -1,5 +1,7 @@
 //! Whole-pipeline cross-checks on the shipped Cornell box: photon-mapped and radiosity light
-//! maps agree per wall, and rendering with the baked maps agrees with the path tracer.
+//! maps agree per wall and seen from the camera, the photon-map error falls with photons,
+//! rendering with the baked maps agrees with the path tracer, and a comparison without
+//! radiosity maps fails cleanly.
 
 use kiln::pipeline::{
     run_bake, run_render, BakeOptions, CameraChoice, Method, Progress, Quality, RenderIndirect,
@@ -147,4 +149,30 @@ fn lightmap_render_agrees_with_the_path_tracer() {
          {path_vs_path}"
     );
     std::fs::remove_dir_all(&baked).unwrap();
+}
+
+#[test]
+fn compare_without_radiosity_maps_is_an_error_and_writes_nothing() {
+    let out = temp_dir("compare-photon-only");
+    let opts = BakeOptions {
+        out: Some(out.clone()),
+        quality: Quality::Preview,
+        texels_per_unit: Some(40.0),
+        ..BakeOptions::new(cornell())
+    };
+    run_bake(&opts, &mut Progress::new(true)).unwrap();
+    let err = kiln::pipeline::run_compare(&out, &mut Progress::new(true))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("radiosity") && err.contains("--method both"),
+        "{err}"
+    );
+    let left: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .filter(|name| name.contains("compare"))
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+    std::fs::remove_dir_all(&out).unwrap();
 }

@@ -18,7 +18,7 @@ use crate::lightmap::lookup::LightmapLookup;
 use crate::lightmap::{AtlasSettings, TexelSample};
 use crate::math::rng::Domain;
 use crate::math::{Rgb, Rng};
-use crate::output::{self, RgbaImage};
+use crate::output::{self, OutputDir, RgbaImage};
 use crate::photon::{trace_photons, PhotonMaps, PhotonSettings};
 use crate::render::{select_camera, PinholeCamera};
 use crate::scene::{Scene, SurfaceHit};
@@ -94,8 +94,11 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
         },
     )?;
     let layout = scene_atlas.texels(&scene, 1);
+    // Written into a temporary folder and renamed into place when complete; the summary names
+    // the files where they end up.
     let folder = dir.join("compare");
-    std::fs::create_dir_all(&folder).map_err(|e| Error::output(&folder, e))?;
+    let out = OutputDir::create(&folder).map_err(|e| Error::output(&folder, e))?;
+    let file = |name: &str| (out.join(name), folder.join(name));
 
     let mut summary = json!({ "scene": scene.name });
     let mut table = Vec::new();
@@ -104,7 +107,7 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
         let radiosity = read_map(dir, "radiosity", c)?;
         let diff = output::false_colour_relative_difference(&photon, &radiosity)
             .map_err(|e| Error::input(dir, e.to_string()))?;
-        let png = folder.join(format!("{}.png", c.name()));
+        let (png, shown) = file(&format!("{}.png", c.name()));
         output::encode_png_srgb8(&png, &diff.image).map_err(|e| Error::output(&png, e))?;
         let (by_mesh, by_material, all) = group_texels(&scene, &layout, &photon, &radiosity);
         let groups = |m: BTreeMap<String, Accumulator>| {
@@ -117,7 +120,7 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
             "all": all.to_json(),
             "by_mesh": groups(by_mesh),
             "by_material": groups(by_material),
-            "false_colour": png,
+            "false_colour": shown,
         });
     }
     for c in Component::ALL {
@@ -127,7 +130,7 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
         ];
         let diff = output::false_colour_relative_difference(&views[0], &views[1])
             .map_err(|e| Error::input(dir, e.to_string()))?;
-        let png = folder.join(format!("camera-{}.png", c.name()));
+        let (png, shown) = file(&format!("camera-{}.png", c.name()));
         output::encode_png_srgb8(&png, &diff.image).map_err(|e| Error::output(&png, e))?;
         // Σ photon / Σ radiosity luminance over the pixels both views cover: how much
         // brighter the photon map makes the picture.
@@ -139,7 +142,7 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
             .filter(|(a, b)| a[3] > 0.0 && b[3] > 0.0)
             .fold((0.0, 0.0), |(x, y), (a, b)| (x + lum(a), y + lum(b)));
         summary[c.name()]["camera"] = json!({
-            "false_colour": png,
+            "false_colour": shown,
             "mean_ratio": sum_photon / sum_radiosity,
             "mean_relative_difference": diff.stats.mean,
             "rms_relative_difference": diff.stats.rms,
@@ -149,10 +152,10 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
     summary["outside_radiosity_model"] = json!(specular_meshes(&scene));
     if let Some(history) = report["radiosity"]["residual_history"].as_array() {
         let values: Vec<f64> = history.iter().filter_map(|v| v.as_f64()).collect();
-        let plot = folder.join("radiosity-residual.png");
+        let (plot, shown) = file("radiosity-residual.png");
         write_log_plot(&plot, &[(&values, RESIDUAL_COLOUR)])?;
         summary["radiosity_residual_plot"] = json!({
-            "plot": plot,
+            "plot": shown,
             "plot_axes": "x: solver step (shooting step or iteration); \
                           y: log10 of the residual (grey lines at the decades)",
         });
@@ -161,21 +164,22 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
         let series =
             |key: &str| -> Vec<f64> { points.iter().filter_map(|p| p[key].as_f64()).collect() };
         let (gather, density) = (series("gather_rms"), series("density_rms"));
-        let plot = folder.join("photon-convergence.png");
+        let (plot, shown) = file("photon-convergence.png");
         write_log_plot(
             &plot,
             &[(&gather, GATHER_COLOUR), (&density, DENSITY_COLOUR)],
         )?;
         summary["photon_convergence"] = json!({
             "points": points,
-            "plot": plot,
+            "plot": shown,
             "plot_axes": "x: photons, doubling from the first point to the bake's count; \
                           y: log10 of the RMS relative difference (grey lines at the decades); \
                           blue: final gather, orange: density estimate",
         });
     }
-    let path = folder.join("summary.json");
+    let (path, _) = file("summary.json");
     output::write_report(&path, &summary).map_err(|e| Error::output(&path, e))?;
+    out.commit().map_err(|e| Error::output(&folder, e))?;
     progress.finish(stage);
 
     progress.note(&format!(

@@ -37,7 +37,7 @@ fn env_or(name: &str, default: u32) -> u32 {
 }
 
 fn luminance(p: kiln::math::Rgb) -> f64 {
-    (0.2126 * p.r + 0.7152 * p.g + 0.0722 * p.b) as f64
+    p.luminance() as f64
 }
 
 /// Pixels compared: the camera ray through the pixel's centre hits a surface with no mirror or

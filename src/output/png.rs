@@ -67,8 +67,8 @@ pub fn tone_map_srgb8(rgb: [f32; 3], exposure: f32) -> [u8; 3] {
 }
 
 /// Rec. 709 luminance of linear RGB.
-pub(super) fn luminance(rgb: [f32; 3]) -> f32 {
-    0.2126 * rgb[0] + 0.7152 * rgb[1] + 0.0722 * rgb[2]
+pub(super) fn luminance([r, g, b]: [f32; 3]) -> f32 {
+    crate::math::Rgb::new(r, g, b).luminance()
 }
 
 /// An exposure (m²/W) that maps the log-average luminance of the covered texels (alpha > 0,

@@ -11,11 +11,12 @@
 //! paths (caustics, light seen in mirrors) are missing from the radiosity maps. The summary
 //! says so, and lists the meshes whose materials are specular.
 
-use super::{load_lightmap, unwrap, PhotonEstimator, PhotonIndirect, Progress};
+use super::baked::{read_report, BakedAtlas};
+use super::{PhotonEstimator, PhotonIndirect, Progress};
 use crate::error::{Error, Result};
 use crate::lightmap::bake::{Component, IrradianceEstimator};
 use crate::lightmap::lookup::LightmapLookup;
-use crate::lightmap::{AtlasSettings, TexelSample};
+use crate::lightmap::TexelSample;
 use crate::math::rng::Domain;
 use crate::math::{Rgb, Rng};
 use crate::output::{self, OutputDir, RgbaImage};
@@ -57,24 +58,6 @@ impl Accumulator {
     }
 }
 
-fn read_report(dir: &Path) -> Result<serde_json::Value> {
-    let path = dir.join("report.json");
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| Error::input(&path, format!("cannot read: {e}")))?;
-    serde_json::from_str(&text).map_err(|e| Error::input(&path, format!("invalid report: {e}")))
-}
-
-fn read_map(dir: &Path, method: &str, c: Component) -> Result<RgbaImage> {
-    let path = dir.join(method).join(format!("{}.exr", c.name()));
-    if !path.exists() {
-        return Err(Error::input(
-            &path,
-            "missing: bake with --method both to compare photon and radiosity maps",
-        ));
-    }
-    output::read_exr(&path).map_err(|e| Error::input(&path, e.to_string()))
-}
-
 /// Compares the photon and radiosity maps in `dir`, writes `dir/compare/`, returns the summary.
 pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Value> {
     let report = read_report(dir)?;
@@ -85,15 +68,22 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
     );
     let stage = progress.stage("compare", 0);
     let scene = crate::scene::load(&source)?;
-    let scene_atlas = unwrap(
-        &scene,
-        &AtlasSettings {
-            texels_per_unit: report["atlas"]["texels_per_unit"].as_f64().unwrap_or(0.0) as f32,
-            max_size: report["atlas"]["max_size"].as_u64().unwrap_or(4096) as u32,
-            ..AtlasSettings::default()
-        },
-    )?;
-    let layout = scene_atlas.texels(&scene, 1);
+    for method in ["photon", "radiosity"] {
+        let maps = dir.join(method);
+        if !maps.is_dir() {
+            return Err(Error::input(
+                &maps,
+                "missing: bake with --method both to compare photon and radiosity maps",
+            ));
+        }
+    }
+    let atlas = BakedAtlas::new(&scene, dir, &report)?;
+    let layout = atlas.scene_atlas.texels(&scene, 1);
+    let first_page = |pixels: &[[f32; 4]]| RgbaImage {
+        width: atlas.scene_atlas.atlas.width,
+        height: atlas.scene_atlas.atlas.height,
+        pixels: pixels[..atlas.page_texels()].to_vec(),
+    };
     // Written into a temporary folder and renamed into place when complete; the summary names
     // the files where they end up.
     let folder = dir.join("compare");
@@ -103,8 +93,9 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
     let mut summary = json!({ "scene": scene.name });
     let mut table = Vec::new();
     for c in Component::ALL {
-        let photon = read_map(dir, "photon", c)?;
-        let radiosity = read_map(dir, "radiosity", c)?;
+        let photon_pixels = atlas.read("photon", c)?;
+        let radiosity_pixels = atlas.read("radiosity", c)?;
+        let (photon, radiosity) = (first_page(&photon_pixels), first_page(&radiosity_pixels));
         let diff = output::false_colour_relative_difference(&photon, &radiosity)
             .map_err(|e| Error::input(dir, e.to_string()))?;
         let (png, shown) = file(&format!("{}.png", c.name()));
@@ -122,11 +113,10 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
             "by_material": groups(by_material),
             "false_colour": shown,
         });
-    }
-    for c in Component::ALL {
+
         let views = [
-            camera_view(&scene, &load_lightmap(&scene, dir, Some("photon"), c)?),
-            camera_view(&scene, &load_lightmap(&scene, dir, Some("radiosity"), c)?),
+            camera_view(&scene, &atlas.lookup(photon_pixels)),
+            camera_view(&scene, &atlas.lookup(radiosity_pixels)),
         ];
         let diff = output::false_colour_relative_difference(&views[0], &views[1])
             .map_err(|e| Error::input(dir, e.to_string()))?;
@@ -134,13 +124,14 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
         output::encode_png_srgb8(&png, &diff.image).map_err(|e| Error::output(&png, e))?;
         // Σ photon / Σ radiosity luminance over the pixels both views cover: how much
         // brighter the photon map makes the picture.
-        let lum = |p: &[f32; 4]| (0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]) as f64;
         let (sum_photon, sum_radiosity) = views[0]
             .pixels
             .iter()
             .zip(&views[1].pixels)
             .filter(|(a, b)| a[3] > 0.0 && b[3] > 0.0)
-            .fold((0.0, 0.0), |(x, y), (a, b)| (x + lum(a), y + lum(b)));
+            .fold((0.0, 0.0), |(x, y), (a, b)| {
+                (x + pixel_luminance(a), y + pixel_luminance(b))
+            });
         summary[c.name()]["camera"] = json!({
             "false_colour": shown,
             "mean_ratio": sum_photon / sum_radiosity,
@@ -248,6 +239,11 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
     Ok(summary)
 }
 
+/// Rec. 709 luminance of an RGBA pixel's colour.
+fn pixel_luminance(p: &[f32; 4]) -> f64 {
+    Rgb::new(p[0], p[1], p[2]).luminance() as f64
+}
+
 /// Luminance sums per mesh, per material and overall, over texels covered in both maps.
 fn group_texels(
     scene: &Scene,
@@ -259,7 +255,6 @@ fn group_texels(
     BTreeMap<String, Accumulator>,
     Accumulator,
 ) {
-    let lum = |p: [f32; 4]| (0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2]) as f64;
     let (mut by_mesh, mut by_material, mut all) =
         (BTreeMap::new(), BTreeMap::new(), Accumulator::default());
     let page = (layout.width * layout.height) as usize;
@@ -271,7 +266,7 @@ fn group_texels(
         }
         let (prim, _) = scene.triangle_vertices(samples[0].triangle);
         let material = &scene.materials[prim.material as usize].name;
-        let (pa, pb) = (lum(a), lum(b));
+        let (pa, pb) = (pixel_luminance(&a), pixel_luminance(&b));
         by_mesh
             .entry(prim.name.clone())
             .or_insert_with(Accumulator::default)
@@ -460,13 +455,14 @@ pub fn photon_convergence(
     gather_rays: u32,
     radiosity: &LightmapLookup,
 ) -> Vec<ConvergencePoint> {
-    let lum = |c: Rgb| 0.2126 * c.r + 0.7152 * c.g + 0.0722 * c.b;
     let camera = view_camera(scene, STUDY_WIDTH);
     let points: Vec<(TexelSample, f32)> = (0..camera.width() * camera.height())
         .filter_map(|i| {
             let film = Vec2::new((i % camera.width()) as f32, (i / camera.width()) as f32) + 0.5;
             let hit = diffuse_view_hit(scene, &camera, film)?;
-            let reference = lum(radiosity.irradiance(hit.triangle, hit.b1, hit.b2)?);
+            let reference = radiosity
+                .irradiance(hit.triangle, hit.b1, hit.b2)?
+                .luminance();
             let sample = TexelSample {
                 position: hit.position.p,
                 normal: hit.shading_normal,
@@ -516,8 +512,9 @@ pub fn photon_convergence(
                     let gathered = gather.smooth_indirect(s, &mut rng).irradiance
                         + gather.sharp_indirect(s, &mut rng);
                     let density = density.smooth_indirect(s, &mut rng).irradiance;
-                    let relative =
-                        |e: Rgb| output::symmetric_relative_difference(lum(e), *reference) as f64;
+                    let relative = |e: Rgb| {
+                        output::symmetric_relative_difference(e.luminance(), *reference) as f64
+                    };
                     (relative(gathered).powi(2), relative(density).powi(2))
                 })
                 .collect();

@@ -2,18 +2,18 @@
 //! load → atlas → texels → photons and/or radiosity → light maps → output, each stage with a
 //! progress bar, its time and peak memory in the report.
 
+mod baked;
 mod compare;
 mod estimators;
 mod progress;
 mod render;
 mod unwrap;
 
+pub use baked::load_lightmap;
 pub use compare::run_compare;
 pub use estimators::{sample_position, PhotonEstimator, PhotonIndirect, RadiosityEstimator};
 pub use progress::{peak_memory_mib, Progress, Stage, StageTiming};
-pub use render::{
-    compare_images, load_lightmap, run_render, CameraChoice, RenderIndirect, RenderOptions,
-};
+pub use render::{compare_images, run_render, CameraChoice, RenderIndirect, RenderOptions};
 pub use unwrap::{unwrap, SceneAtlas};
 
 use crate::error::{Error, Result};

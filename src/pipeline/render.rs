@@ -1,11 +1,9 @@
 //! `kiln render`: the scene from a camera, with indirect diffuse light from the baked maps
 //! (or photon gathering, or path tracing, or none), written as linear EXR and tone-mapped PNG.
 
-use super::{default_out_dir, unwrap, BakeOptions, Progress};
+use super::{default_out_dir, load_lightmap, BakeOptions, Progress};
 use crate::error::{Error, Result};
 use crate::lightmap::bake::Component;
-use crate::lightmap::lookup::LightmapLookup;
-use crate::lightmap::AtlasSettings;
 use crate::math::{Rgb, Rng};
 use crate::output::{self, RgbaImage};
 use crate::photon::{trace_photons, PhotonMaps, PhotonSettings};
@@ -117,70 +115,6 @@ impl IndirectIrradiance for GatheredIndirect<'_> {
             .gather_indirect(self.scene, &hit.position, ng, ns, self.rays, rng);
         Some(g.irradiance + self.maps.caustic_irradiance(hit.position.p, ng))
     }
-}
-
-/// Reads light map `component` of a bake in `dir` for `scene`, re-deriving the atlas with the
-/// bake's settings (the unwrap is deterministic). `method` is the subfolder, "photon" or
-/// "radiosity"; `None` takes the photon maps where the bake has them, else the radiosity maps.
-///
-/// Errors name the file: a missing or unreadable report or map, or a map whose size is not the
-/// scene's atlas (the scene changed since the bake).
-pub fn load_lightmap(
-    scene: &Scene,
-    dir: &Path,
-    method: Option<&str>,
-    component: Component,
-) -> Result<LightmapLookup> {
-    let report_path = dir.join("report.json");
-    let text = std::fs::read_to_string(&report_path)
-        .map_err(|e| Error::input(&report_path, format!("cannot read: {e}")))?;
-    let report: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| Error::input(&report_path, format!("invalid report: {e}")))?;
-    let tpu = report["atlas"]["texels_per_unit"]
-        .as_f64()
-        .ok_or_else(|| Error::input(&report_path, "no atlas.texels_per_unit"))?;
-    let max_size = report["atlas"]["max_size"].as_u64().unwrap_or(4096) as u32;
-    let scene_atlas = unwrap(
-        scene,
-        &AtlasSettings {
-            texels_per_unit: tpu as f32,
-            max_size,
-            ..AtlasSettings::default()
-        },
-    )?;
-    let method = method.unwrap_or(if dir.join("photon").is_dir() {
-        "photon"
-    } else {
-        "radiosity"
-    });
-    let mut pixels = Vec::new();
-    for page in 0..scene_atlas.atlas.pages {
-        let suffix = if page == 0 {
-            String::new()
-        } else {
-            format!("-{page}")
-        };
-        let path = dir
-            .join(method)
-            .join(format!("{}{suffix}.exr", component.name()));
-        let img = output::read_exr(&path).map_err(|e| Error::input(&path, e.to_string()))?;
-        if (img.width, img.height) != (scene_atlas.atlas.width, scene_atlas.atlas.height) {
-            return Err(Error::input(
-                &path,
-                format!(
-                    "light map is {}×{} but the scene's atlas is {}×{}: bake again",
-                    img.width, img.height, scene_atlas.atlas.width, scene_atlas.atlas.height
-                ),
-            ));
-        }
-        pixels.extend(img.pixels);
-    }
-    Ok(LightmapLookup::new(
-        scene_atlas.atlas.width,
-        scene_atlas.atlas.height,
-        pixels,
-        scene_atlas.triangle_uvs(scene),
-    ))
 }
 
 /// Runs `kiln render`; returns the paths written.

@@ -50,6 +50,16 @@ fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
 
+/// The mean of independent per-point relative errors, each of standard deviation `sigma`,
+/// lies within 4σ/√n of 0.
+fn assert_mean_within_4_sigma(errors: &[f64], sigma: f64) {
+    let m = mean(errors);
+    assert!(
+        m.abs() < 4.0 * sigma / (errors.len() as f64).sqrt(),
+        "mean {m}"
+    );
+}
+
 /// Relative error of the grey estimate `e` against `expected`, all channels.
 fn rel_err(e: Rgb, expected: f64) -> f64 {
     e.to_array()
@@ -194,11 +204,7 @@ fn point_light_over_black_floor() {
         );
         errors.push(err);
     }
-    let m = mean(&errors);
-    assert!(
-        m.abs() < 4.0 * sigma / (errors.len() as f64).sqrt(),
-        "mean {m}"
-    );
+    assert_mean_within_4_sigma(&errors, sigma);
     // The photons: all flagged direct, none bounced.
     assert!(maps
         .global
@@ -286,11 +292,7 @@ fn square_emitter_over_black_floor() {
         );
         errors.push(err);
     }
-    let m = mean(&errors);
-    assert!(
-        m.abs() < 4.0 * sigma / (errors.len() as f64).sqrt(),
-        "mean {m}"
-    );
+    assert_mean_within_4_sigma(&errors, sigma);
 }
 
 /// A closed cube whose six faces have albedo ρ = 0.5 and emit Le = 1 inward: the irradiance at
@@ -442,10 +444,7 @@ fn glass_slab_caustic() {
         "glass slab: caustic E mean {:.5} vs {expected:.5}, mean error {m:+.4}",
         expected * (1.0 + m)
     );
-    assert!(
-        m.abs() < 4.0 * sigma / (errors.len() as f64).sqrt(),
-        "mean {m}"
-    );
+    assert_mean_within_4_sigma(&errors, sigma);
     // Beside the slab (farther from it than the max radius): direct light only.
     for p in [Vec3::new(1.5, 0.0, 0.0), Vec3::new(0.0, 0.0, -1.5)] {
         let e = maps.global.irradiance(p, Vec3::Y, PhotonPaths::All, &est);

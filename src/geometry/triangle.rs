@@ -121,10 +121,13 @@ impl TriangleHit {
 }
 
 /// Relative slack on the edge tests, as a fraction of the triangle's extent in barycentric
-/// space (2^-12). It closes the cracks a non-watertight test leaves between triangles that
-/// share an edge or vertex (rounding can put a ray aimed at a shared edge outside both), at the
-/// price of triangles overlapping their neighbours by 0.024% of their size.
-pub(crate) const EDGE_SLACK: f32 = 1.0 / 4096.0;
+/// space (2^-18, about 30 ulps of a barycentric near 1). It closes the cracks a
+/// non-watertight test leaves between triangles that share an edge or vertex (rounding can put
+/// a ray aimed at a shared edge outside both), at the price of triangles overlapping their
+/// neighbours by 4·10⁻⁶ of their size. It was 2^-12 once: a 0.17 m block face then reached
+/// 40 µm past its edges, so rays skimming a convex corner a few µm above the adjacent face hit
+/// it, and light-map texels along every convex edge came out 20–65% dark.
+pub(crate) const EDGE_SLACK: f32 = 1.0 / 262_144.0;
 
 /// The division-free distance test `t_num < abs_den · t_max` runs against t_max widened by
 /// this, so that it never rejects a hit whose divided distance is below t_max (the exact

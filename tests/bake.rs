@@ -55,21 +55,21 @@ fn point_light_over_black_floor() {
 }
 
 /// A 1×1 m emitter of radiance L = 1 facing down at h = 1 over a black floor: E equals
-/// π·L·F with F the point-to-parallel-rectangle form factor.
+/// π·L·F with F the point-to-parallel-rectangle form factor. Nothing occludes the emitter, so
+/// the analytic estimator's visibility ratio is exactly 1 and every texel is exact to f32
+/// rounding: no shadow-ray noise at all.
 #[test]
 fn square_emitter_over_black_floor() {
     let tmp = TempDir::new("emitter");
-    let quality = Quality::Production;
     let b = bake(&options(
         Path::new("tests/data/emitter-over-floor.gltf"),
         tmp.join("out"),
         50_000,
         10.0,
-        quality,
+        Quality::Default,
     ));
-    let n = quality.settings().area_samples;
     let (radiance, height) = (1.0f64, 1.0f64);
-    let (mut worst, mut worst_sigma, mut sum, mut probed) = (0.0f64, 0.0f64, 0.0f64, 0usize);
+    let (mut worst, mut probed) = (0.0f64, 0usize);
     let mut centre = None;
     for (i, samples) in b.covered() {
         let s0 = &samples[0];
@@ -77,47 +77,32 @@ fn square_emitter_over_black_floor() {
         if b.surface_of(s0) != "floor" || s0.position.x.abs().max(s0.position.z.abs()) > 1.5 {
             continue;
         }
-        // Each sample has its own random stream, so the texel's variance is Σ w²·σ².
-        let (mut expected, mut variance) = (0.0, 0.0);
-        for s in samples {
-            let (x, z) = (s.position.x as f64, s.position.z as f64);
-            let h = height - s.position.y as f64;
-            let e = rectangle_irradiance(radiance, h, -0.5 - x, 0.5 - x, -0.5 - z, 0.5 - z);
-            let (mean, var) = area_direct_moments(&b.scene, s.position, s.normal, n);
-            assert!(
-                (mean - e).abs() < 1e-3 * e,
-                "quadrature {mean} vs closed form {e}"
-            );
-            expected += s.weight as f64 * e;
-            variance += (s.weight as f64).powi(2) * var;
-        }
-        let sigma = variance.sqrt() / expected;
+        let expected: f64 = samples
+            .iter()
+            .map(|s| {
+                let (x, z) = (s.position.x as f64, s.position.z as f64);
+                let h = height - s.position.y as f64;
+                let e = rectangle_irradiance(radiance, h, -0.5 - x, 0.5 - x, -0.5 - z, 0.5 - z);
+                s.weight as f64 * e
+            })
+            .sum();
         let err = rel_err(&b.direct, i, expected);
-        // 4σ of the estimator, and never looser than the specification's 3 %.
         assert!(
-            err.abs() < (4.0 * sigma).min(0.03),
-            "texel {i} at {}: E {} vs {expected}, error {err:+.4} (σ {sigma:.4})",
+            err.abs() < 1e-4,
+            "texel {i} at {}: E {} vs {expected}, error {err:+.2e}",
             s0.position,
             red(&b.direct, i)
         );
         assert_eq!(b.indirect.pixels[i][..3], [0.0; 3], "texel {i}: indirect");
         worst = worst.max(err.abs());
-        worst_sigma = worst_sigma.max(sigma);
-        sum += err;
         probed += 1;
         if s0.position.x.abs().max(s0.position.z.abs()) < 0.06 {
             centre = Some((red(&b.direct, i), expected));
         }
     }
-    let mean = sum / probed as f64;
     println!(
-        "emitter: {probed} texels, worst error {worst:.4}, mean error {mean:+.5}, \
-         largest σ {worst_sigma:.4}, centre {centre:?} (closed form 0.75227)"
-    );
-    // The mean over independent texels: σ/√m.
-    assert!(
-        mean.abs() < 4.0 * worst_sigma / (probed as f64).sqrt(),
-        "mean {mean}"
+        "emitter: {probed} texels, worst error {worst:.2e}, centre {centre:?} (closed form \
+         0.75227)"
     );
     assert!(probed > 500);
 }
@@ -130,71 +115,62 @@ struct FurnaceTexel {
     at: Vec3,
     junction: bool,
     errors: [f64; 3],
-    direct_sigma: f64,
 }
 
-/// Bakes the furnace box and measures every covered texel.
+/// Quads per side of each furnace face: 6 faces × 8² quads × 2 = 768 emitting triangles.
+const FURNACE_GRID: usize = 8;
+
+/// Bakes the furnace box, every face split into a grid of quads, and measures every covered
+/// texel.
 fn furnace_texels() -> Vec<FurnaceTexel> {
     let tmp = TempDir::new("furnace");
     let mut builder = SceneBuilder::new();
     let wall = builder.material(MaterialDesc::diffuse(Rgb::splat(0.5)).emitting(Rgb::WHITE));
-    builder.cuboid(&Cuboid::new(Vec3::ZERO, Vec3::ONE), Facing::Inward, wall);
+    for [a, b, _, d] in Cuboid::new(Vec3::ZERO, Vec3::ONE).faces(Facing::Inward) {
+        let (u, v) = ((b - a) / FURNACE_GRID as f32, (d - a) / FURNACE_GRID as f32);
+        for j in 0..FURNACE_GRID {
+            for i in 0..FURNACE_GRID {
+                let o = a + u * i as f32 + v * j as f32;
+                builder.polygon(&[o, o + u, o + u + v, o + v], wall);
+            }
+        }
+    }
     let path = write_scene(&tmp, "furnace", &builder);
-    let quality = Quality::Production;
-    let b = bake(&options(&path, tmp.join("out"), 200_000, 20.0, quality));
-    let n = quality.settings().area_samples;
+    let b = bake(&options(
+        &path,
+        tmp.join("out"),
+        2_000_000,
+        20.0,
+        Quality::Production,
+    ));
+    assert!(b.scene.lights.len() >= 6 * FURNACE_GRID * FURNACE_GRID * 2);
     b.covered()
-        .map(|(i, samples)| {
-            let (mut expected, mut variance) = (0.0, 0.0);
-            for s in samples {
-                let (mean, var) = area_direct_moments(&b.scene, s.position, s.normal, n);
-                expected += s.weight as f64 * mean;
-                variance += (s.weight as f64).powi(2) * var;
-            }
-            // A sample on an edge itself (from a sub-cell the chart only grazes) sees the
-            // adjacent face edge-on; elsewhere the quadrature must find π.
-            let on_edge = samples.iter().any(|s| {
+        .map(|(i, samples)| FurnaceTexel {
+            index: i,
+            at: samples[0].position,
+            // Distances to the four faces meeting the sample's own (the axis its normal is not
+            // along).
+            junction: samples.iter().any(|s| {
                 (0..3).any(|a| {
-                    s.normal[a].abs() < 0.5 && s.position[a].min(1.0 - s.position[a]) < 1e-4
+                    s.normal[a].abs() < 0.5 && s.position[a].min(1.0 - s.position[a]) < 0.05
                 })
-            });
-            assert!(
-                on_edge || (expected - PI).abs() < 1e-3 * PI,
-                "direct closed form {expected}"
-            );
-            FurnaceTexel {
-                index: i,
-                at: samples[0].position,
-                // Distances to the four faces meeting the sample's own (the axis its normal
-                // is not along).
-                junction: samples.iter().any(|s| {
-                    (0..3).any(|a| {
-                        s.normal[a].abs() < 0.5 && s.position[a].min(1.0 - s.position[a]) < 0.05
-                    })
-                }),
-                errors: [
-                    rel_err(&b.direct, i, PI),
-                    rel_err(&b.indirect, i, PI),
-                    rel_err(&b.total, i, 2.0 * PI),
-                ],
-                direct_sigma: variance.sqrt() / PI,
-            }
+            }),
+            errors: [
+                rel_err(&b.direct, i, PI),
+                rel_err(&b.indirect, i, PI),
+                rel_err(&b.total, i, 2.0 * PI),
+            ],
         })
         .collect()
 }
 
-/// Checks the furnace texels `texels` (direct at max(4σ, 3 %), indirect at 3 %, total at the
-/// mean of the two bounds) and prints what it measured under `label`.
-fn check_furnace(label: &str, texels: &[FurnaceTexel]) {
+/// Checks the furnace texels `texels` against per-component bounds and prints what it
+/// measured under `label`.
+fn check_furnace(label: &str, texels: &[FurnaceTexel], bounds: [f64; 3]) {
     let mut worst = [0.0f64; 3];
     let mut mean = [0.0f64; 3];
-    let (mut wide, mut worst_sigma) = (0usize, 0.0f64);
     let mut failures = Vec::new();
     for t in texels {
-        let direct_bound = (4.0 * t.direct_sigma).max(0.03);
-        wide += (4.0 * t.direct_sigma > 0.03) as usize;
-        worst_sigma = worst_sigma.max(t.direct_sigma);
-        let bounds = [direct_bound, 0.03, (direct_bound + 0.03) / 2.0];
         for c in 0..3 {
             worst[c] = worst[c].max(t.errors[c].abs());
             mean[c] += t.errors[c] / texels.len() as f64;
@@ -205,8 +181,7 @@ fn check_furnace(label: &str, texels: &[FurnaceTexel]) {
     }
     println!(
         "furnace, {label}: {} texels; worst |error| / mean error: direct {:.4} / {:+.5}, \
-         indirect {:.4} / {:+.5}, total {:.4} / {:+.5}; largest direct σ {worst_sigma:.4}, \
-         {wide} texels where 4σ > 3 %; {} components out of bounds",
+         indirect {:.4} / {:+.5}, total {:.4} / {:+.5}; {} components out of bounds",
         texels.len(),
         worst[0],
         mean[0],
@@ -223,43 +198,29 @@ fn check_furnace(label: &str, texels: &[FurnaceTexel]) {
     );
 }
 
-/// A closed cube whose six faces have albedo ρ = 0.5 and emit L = 1 inward: the irradiance at
-/// every interior point is π·L/(1 − ρ) = 2π, of which π direct (the other faces fill the
-/// hemisphere) and π after one or more bounces. Every texel is probed, those at the cube's
-/// edges and corners included (the atlas puts texels within a fraction of a texel of them):
-/// this test those off the junctions, [`furnace_box_junctions`] the others.
+/// A closed cube whose six faces have albedo ρ = 0.5 and emit L = 1 inward, split into 768
+/// emitting triangles: the irradiance at every interior point is π·L/(1 − ρ) = 2π, of which π
+/// direct (the other faces fill the hemisphere) and π after one or more bounces. Every texel
+/// is probed, those at the cube's edges and corners included.
 ///
-/// Tolerances: direct light is held to max(4σ, 3 %), σ from its estimator's variance
-/// ([`area_direct_moments`]). At `Quality::Production` (64 shadow samples) 4σ exceeds 3 % at
-/// every texel: the samples are split among the 12 triangles by power, 64/12 each, while from
-/// a point on one face the nearest triangles of the adjacent faces subtend most of the
-/// hemisphere, and the ±1 in their sample counts alone gives σ of about 1 % mid-face and over
-/// 10 % near an edge. Indirect light is the irradiance cache's interpolation of final gathers
-/// of 1024 rays, each reading one precomputed k = 100 Epanechnikov estimate (relative σ
-/// √(4/3/98) = 11.7 %, so 0.37 % per record before the cache averages records); what remains
-/// is the density estimate's deterministic boundary bias near the cube's edges, which the
-/// specification's 3 % bounds. Total: the mean of the two bounds.
+/// Direct light is the analytic sum over the emitters with a visibility ratio that is exactly
+/// 1 here, so it is exact to rounding wherever a sample sees the whole hemisphere; 1 % bounds
+/// it (the specification's bound). Total light must be within 1 % off the junctions, which
+/// holds the indirect part (final gathering through the irradiance cache) to 2 %. Measured at
+/// 2 M photons: worst total error 0.64 % off the junctions, 1.10 % on them. On the junctions
+/// (a sample within 5 cm of another face) the bound is 1.5 % for total light: the few texels
+/// in a corner of the cube are biased low by about 1 %, because their gather rays land
+/// mostly next to the adjacent faces' edges, where the k-NN photon density estimate behind the
+/// precomputed irradiance reaches over the edge (its disc counts area with no photons). That is
+/// a bias, not noise: fewer photons widen it (at 400 k the worst is 1.3 % off the junctions).
 #[test]
 fn furnace_box() {
     let texels = furnace_texels();
-    let inner: Vec<FurnaceTexel> = texels.into_iter().filter(|t| !t.junction).collect();
-    assert!(inner.len() > 6 * 16 * 16, "{} texels", inner.len());
-    check_furnace("texels off the junctions", &inner);
-}
-
-/// The furnace's texels on a junction (a sample within a texel of another face). Fails
-/// today on three corner texels, by 3.1–4.3 %: gather rays from within a texel of an edge land
-/// mostly on the strip of the adjacent face along that edge, where the k-NN photon density
-/// estimates behind the precomputed irradiance are biased low (their disc reaches over the
-/// edge, where that face has no photons). That is a bias, not noise, so no tolerance the
-/// variance justifies covers it.
-#[test]
-#[ignore = "indirect light at corners is biased low by the photon estimate's boundary bias"]
-fn furnace_box_junctions() {
-    let texels = furnace_texels();
-    let junctions: Vec<FurnaceTexel> = texels.into_iter().filter(|t| t.junction).collect();
-    assert!(junctions.len() > 400, "{} texels", junctions.len());
-    check_furnace("junction texels", &junctions);
+    assert!(texels.len() > 6 * 20 * 20, "{} texels", texels.len());
+    let (junction, inner): (Vec<FurnaceTexel>, Vec<FurnaceTexel>) =
+        texels.into_iter().partition(|t| t.junction);
+    check_furnace("texels off the junctions", &inner, [0.01, 0.02, 0.01]);
+    check_furnace("junction texels", &junction, [0.01, 0.03, 0.015]);
 }
 
 /// A directional light straight down through a closed 0.1 m glass slab (ior 1.5) onto a

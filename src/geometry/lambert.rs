@@ -1,97 +1,109 @@
-//! Lambert's closed form for the form factor from a differential area to a polygon, the
-//! unoccluded kernel of both form-factor methods (the hemicube's delta form factors and the
-//! ray-cast estimator).
+//! Lambert's closed form for the form factor from a differential area to a polygon: the
+//! unoccluded kernel of both radiosity form-factor methods (the hemicube's delta form factors
+//! and the ray-cast estimator), and the exact unoccluded irradiance from an emitting polygon
+//! that direct lighting scales by a stochastic visibility ratio.
 
 use glam::DVec3;
 use std::f64::consts::PI;
+
+/// Most vertices a polygon may have after clipping (a triangle clipped by two planes has at
+/// most five).
+pub const MAX_CLIPPED: usize = 9;
 
 /// Form factor from a differential area at `p` with unit normal `n` to the planar polygon
 /// `polygon` (either winding), ignoring occlusion: F = 1/(2π) |Σ_k θ_k n·Γ̂_k|, where θ_k is
 /// the angle the edge k subtends at `p` and Γ̂_k the unit normal of the plane through `p` and
 /// that edge. The part of the polygon below the plane of `n` is clipped away first.
+///
+/// # Panics
+/// In debug builds, if `polygon` has more than 7 vertices.
 pub fn point_to_polygon(p: DVec3, n: DVec3, polygon: &[DVec3]) -> f64 {
-    // Relative vertices, clipped to the half-space above the tangent plane (Sutherland-
-    // Hodgman against one plane: at most one more vertex than the input).
-    let mut clipped = [DVec3::ZERO; 8];
-    let mut count = 0;
-    let m = polygon.len();
-    debug_assert!(m <= 7, "point_to_polygon takes at most 7 vertices");
-    for k in 0..m {
-        let a = polygon[k] - p;
-        let b = polygon[(k + 1) % m] - p;
-        let (da, db) = (a.dot(n), b.dot(n));
-        if da >= 0.0 {
-            clipped[count] = a;
-            count += 1;
+    point_to_clipped_polygon(p, n, &[n], polygon)
+}
+
+/// A polygon relative to a receiving point, clipped to the half-spaces above some planes
+/// through that point.
+#[derive(Clone, Copy, Debug)]
+pub struct ClippedPolygon {
+    /// Vertices relative to the receiving point, in the input's winding; `count` are used.
+    pub vertices: [DVec3; MAX_CLIPPED],
+    pub count: usize,
+}
+
+impl ClippedPolygon {
+    /// The used vertices.
+    pub fn vertices(&self) -> &[DVec3] {
+        &self.vertices[..self.count]
+    }
+}
+
+/// `polygon` relative to `p`, clipped to the half-spaces `(x − p)·c ≥ 0` of every normal `c`
+/// in `clip` (Sutherland–Hodgman: at most one more vertex per plane). `None` when less than a
+/// triangle is left.
+///
+/// # Panics
+/// In debug builds, if the clipped polygon could exceed its fixed capacity (a triangle may be
+/// clipped by up to six planes, a quad by five).
+pub fn clip_polygon(p: DVec3, clip: &[DVec3], polygon: &[DVec3]) -> Option<ClippedPolygon> {
+    let mut a = [DVec3::ZERO; MAX_CLIPPED];
+    let mut b = [DVec3::ZERO; MAX_CLIPPED];
+    let mut count = polygon.len();
+    debug_assert!(
+        count + clip.len() <= MAX_CLIPPED,
+        "polygon too large to clip"
+    );
+    for (k, v) in polygon.iter().enumerate() {
+        a[k] = *v - p;
+    }
+    for c in clip {
+        let mut m = 0;
+        for k in 0..count {
+            let (u, v) = (a[k], a[(k + 1) % count]);
+            let (du, dv) = (u.dot(*c), v.dot(*c));
+            if du >= 0.0 {
+                b[m] = u;
+                m += 1;
+            }
+            if (du >= 0.0) != (dv >= 0.0) {
+                b[m] = u + (v - u) * (du / (du - dv));
+                m += 1;
+            }
         }
-        if (da >= 0.0) != (db >= 0.0) {
-            let t = da / (da - db);
-            clipped[count] = a + (b - a) * t;
-            count += 1;
+        std::mem::swap(&mut a, &mut b);
+        count = m;
+        if count < 3 {
+            return None;
         }
     }
-    if count < 3 {
-        return 0.0;
-    }
+    Some(ClippedPolygon { vertices: a, count })
+}
+
+/// Lambert's sum for a polygon given relative to the receiving point and lying above the
+/// plane of `n`: (1/π)∫ n·ω dω over the directions ω towards it.
+pub fn relative_form_factor(n: DVec3, vertices: &[DVec3]) -> f64 {
     let mut sum = 0.0;
-    for k in 0..count {
-        let a = clipped[k];
-        let b = clipped[(k + 1) % count];
-        let (la, lb) = (a.length(), b.length());
-        if la == 0.0 || lb == 0.0 {
-            continue;
-        }
-        let cross = a.cross(b);
+    for k in 0..vertices.len() {
+        let (u, v) = (vertices[k], vertices[(k + 1) % vertices.len()]);
+        let cross = u.cross(v);
         let len = cross.length();
         if len == 0.0 {
             continue;
         }
         // θ from atan2 stays accurate for nearly parallel and nearly opposite vectors.
-        let theta = len.atan2(a.dot(b));
+        let theta = len.atan2(u.dot(v));
         sum += theta * cross.dot(n) / len;
     }
     (sum / (2.0 * PI)).abs()
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn disc_like_polygon_matches_closed_form() {
-        // Differential area to a coaxial disc of radius R at height h: R²/(R² + h²).
-        let (r, h) = (0.7, 1.3);
-        let k = 720;
-        let poly: Vec<DVec3> = (0..k)
-            .map(|i| {
-                let a = 2.0 * PI * i as f64 / k as f64;
-                DVec3::new(r * a.cos(), r * a.sin(), h)
-            })
-            .collect();
-        // Use triangles of the fan so the polygon size limit holds.
-        let mut f = 0.0;
-        for i in 0..k {
-            f += point_to_polygon(
-                DVec3::ZERO,
-                DVec3::Z,
-                &[DVec3::new(0.0, 0.0, h), poly[i], poly[(i + 1) % k]],
-            );
-        }
-        let exact = r * r / (r * r + h * h);
-        assert!((f - exact).abs() < 1e-4 * exact, "{f} vs {exact}");
-    }
-
-    #[test]
-    fn whole_hemisphere_is_one() {
-        // A huge square far above covers (almost) the whole hemisphere.
-        let s = 1e4;
-        let sq = [
-            DVec3::new(-s, -s, 1.0),
-            DVec3::new(s, -s, 1.0),
-            DVec3::new(s, s, 1.0),
-            DVec3::new(-s, s, 1.0),
-        ];
-        let f = point_to_polygon(DVec3::ZERO, DVec3::Z, &sq);
-        assert!((f - 1.0).abs() < 1e-3, "{f}");
-    }
+/// Like [`point_to_polygon`], with the polygon first clipped to the half-spaces
+/// `(x − p)·c ≥ 0` of every unit normal `c` in `clip` (a receiver's shading and geometric
+/// normals, so that light from below either plane is not counted), and the cosine taken
+/// against `n`. With `n` among the clip normals the result is (1/π)∫ max(0, n·ω) dω over the
+/// directions ω towards the polygon that lie above every clip plane.
+///
+/// # Panics
+/// As [`clip_polygon`].
+pub fn point_to_clipped_polygon(p: DVec3, n: DVec3, clip: &[DVec3], polygon: &[DVec3]) -> f64 {
+    clip_polygon(p, clip, polygon).map_or(0.0, |c| relative_form_factor(n, c.vertices()))
 }

@@ -10,6 +10,7 @@
 //! holds in any scene units.
 
 mod bvh;
+pub mod lambert;
 mod lanes;
 mod ray;
 mod surface;

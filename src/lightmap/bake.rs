@@ -13,6 +13,15 @@
 //! 3. every texel interpolates the valid records around it (weight 1 − ε/a with Ward's error
 //!    ε = |p − pᵢ|/Rᵢ + √(1 − n·nᵢ)), which also averages away much of the gather noise.
 //!
+//! Records interpolate with Ward's weight times a tent over the seed window (zero at its
+//! edge), so a record's influence fades out instead of ending at the window's border: without
+//! the tent, texels `cache_spacing` apart saw different record sets and the map showed steps
+//! every few texels.
+//!
+//! Every texel is baked twice, as two independent **half-bakes** (their own random streams and
+//! irradiance caches; the estimator is given half the rays), and stores their mean: the
+//! difference of the halves measures each texel's noise ([`super::quality`]) at no extra cost.
+//!
 //! Each texel and each record draws from its own random stream, and record placement depends
 //! only on the seed grid, so the bake is bit-identical whatever the thread count.
 
@@ -79,6 +88,9 @@ pub struct Lightmap {
     pub indirect: Vec<Rgb>,
     /// Texels that lie on geometry.
     pub covered: Vec<bool>,
+    /// Relative noise of each texel's total irradiance: |A − B| / (A + B) in luminance for its
+    /// two half-bakes A and B (0 where uncovered or black).
+    pub noise: Vec<f32>,
 }
 
 /// Which light a light-map image holds.
@@ -144,8 +156,12 @@ struct Record {
     r: f32,
 }
 
-/// Fills every covered texel of `layout` from `estimator`. `progress` is called with the
-/// number of texels finished since the last call (each covered texel once).
+/// Number of independent half-bakes a texel's value is the mean of.
+const HALVES: u64 = 2;
+
+/// Fills every covered texel of `layout` from `estimator`, as the mean of two half-bakes (see
+/// the module notes: `estimator` should carry half the rays wanted in all). `progress` is
+/// called with the number of texels finished since the last call (each covered texel once).
 pub fn bake(
     layout: &TexelLayout,
     estimator: &dyn IrradianceEstimator,
@@ -154,21 +170,29 @@ pub fn bake(
 ) -> (Lightmap, BakeStats) {
     let n = layout.texel_count();
     let covered: Vec<bool> = (0..n).map(|i| layout.is_covered(i)).collect();
-    let stream =
-        |texel: usize, k: u64| Rng::new(settings.seed, Domain::Texel, (texel as u64) << 8 | k);
+    let stream = |texel: usize, half: u64, k: u64| {
+        Rng::new(
+            settings.seed,
+            Domain::Texel,
+            (texel as u64) << 9 | half << 8 | k,
+        )
+    };
 
     let cached = estimator.cache_smooth();
-    // Direct and sharp indirect light at every sample, and the smooth part where it is cheap.
-    let per_texel: Vec<[Rgb; 3]> = (0..n)
+    // Direct and sharp indirect light at every sample, and the smooth part where it is cheap,
+    // for each half.
+    let per_texel: Vec<[[Rgb; 3]; HALVES as usize]> = (0..n)
         .into_par_iter()
         .map(|i| {
-            let mut sum = [Rgb::BLACK; 3];
-            for (k, s) in layout.texel_samples(i).iter().enumerate() {
-                let mut rng = stream(i, k as u64);
-                sum[0] += estimator.direct(s, &mut rng) * s.weight;
-                sum[1] += estimator.sharp_indirect(s, &mut rng) * s.weight;
-                if !cached {
-                    sum[2] += estimator.smooth_indirect(s, &mut rng).irradiance * s.weight;
+            let mut sum = [[Rgb::BLACK; 3]; HALVES as usize];
+            for (half, sum) in sum.iter_mut().enumerate() {
+                for (k, s) in layout.texel_samples(i).iter().enumerate() {
+                    let mut rng = stream(i, half as u64, k as u64);
+                    sum[0] += estimator.direct(s, &mut rng) * s.weight;
+                    sum[1] += estimator.sharp_indirect(s, &mut rng) * s.weight;
+                    if !cached {
+                        sum[2] += estimator.smooth_indirect(s, &mut rng).irradiance * s.weight;
+                    }
                 }
             }
             if covered[i] && !cached {
@@ -177,21 +201,37 @@ pub fn bake(
             sum
         })
         .collect();
-    let (smooth, cache_records) = if cached {
-        irradiance_cache(layout, estimator, settings, &covered, progress)
-    } else {
-        (per_texel.iter().map(|t| t[2]).collect(), 0)
-    };
+    let mut cache_records = 0;
+    let smooth: [Vec<Rgb>; HALVES as usize] = std::array::from_fn(|half| {
+        if cached {
+            let (smooth, records) =
+                irradiance_cache(layout, estimator, settings, half as u64, &covered, progress);
+            cache_records += records;
+            smooth
+        } else {
+            per_texel.iter().map(|t| t[half][2]).collect()
+        }
+    });
 
+    let half_total = |i: usize, h: usize| per_texel[i][h][0] + per_texel[i][h][1] + smooth[h][i];
+    let mean = |f: &dyn Fn(usize) -> Rgb| f(0) * 0.5 + f(1) * 0.5;
     let lightmap = Lightmap {
         width: layout.width,
         height: layout.height,
         pages: layout.pages,
-        direct: per_texel.iter().map(|t| t[0]).collect(),
-        indirect: per_texel
-            .iter()
-            .zip(&smooth)
-            .map(|(t, s)| t[1] + *s)
+        direct: (0..n).map(|i| mean(&|h| per_texel[i][h][0])).collect(),
+        indirect: (0..n)
+            .map(|i| mean(&|h| per_texel[i][h][1] + smooth[h][i]))
+            .collect(),
+        noise: (0..n)
+            .map(|i| {
+                let (a, b) = (half_total(i, 0).luminance(), half_total(i, 1).luminance());
+                if a + b > 0.0 {
+                    (a - b).abs() / (a + b)
+                } else {
+                    0.0
+                }
+            })
             .collect(),
         covered,
     };
@@ -217,6 +257,7 @@ fn irradiance_cache(
     layout: &TexelLayout,
     estimator: &dyn IrradianceEstimator,
     settings: &BakeSettings,
+    half: u64,
     covered: &[bool],
     progress: &(dyn Fn(u64) + Sync),
 ) -> (Vec<Rgb>, usize) {
@@ -225,7 +266,11 @@ fn irradiance_cache(
     let a = settings.cache_accuracy;
     let record_at = |i: usize| -> Record {
         let sample = representative(layout.texel_samples(i));
-        let mut rng = Rng::new(settings.seed, Domain::Texel, (i as u64) << 8 | 0xff);
+        let mut rng = Rng::new(
+            settings.seed,
+            Domain::Texel,
+            (i as u64) << 9 | half << 8 | 0xff,
+        );
         let est = estimator.smooth_indirect(sample, &mut rng);
         // Clamp the validity radius: never below the record spacing's footprint (records at
         // every texel would be no cache), never above the seed grid's reach.
@@ -241,7 +286,8 @@ fn irradiance_cache(
     let error = |rec: &Record, p: Vec3, n: Vec3| -> f32 {
         (p - rec.p).length() / rec.r + (1.0 - n.dot(rec.n)).max(0.0).sqrt()
     };
-    // The records around texel i within the seed window, with their interpolation weights.
+    // The records around texel i within the seed window, with their interpolation weights:
+    // Ward's, times a tent that falls to zero at the window's edge.
     let neighbours = |records: &[Option<Record>], i: usize, f: &mut dyn FnMut(&Record, f32)| {
         let sample = representative(layout.texel_samples(i));
         let page = i / (w * h);
@@ -250,8 +296,12 @@ fn irradiance_cache(
             for xx in x.saturating_sub(s)..(x + s + 1).min(w) {
                 if let Some(rec) = &records[(page * h + yy) * w + xx] {
                     let eps = error(rec, sample.position, sample.normal);
+                    let tent = |d: usize| 1.0 - d as f32 / (s + 1) as f32;
                     if eps < a {
-                        f(rec, 1.0 - eps / a);
+                        f(
+                            rec,
+                            (1.0 - eps / a) * tent(xx.abs_diff(x)) * tent(yy.abs_diff(y)),
+                        );
                     }
                 }
             }
@@ -292,7 +342,9 @@ fn irradiance_cache(
             if !covered[i] {
                 return Rgb::BLACK;
             }
-            progress(1);
+            if half + 1 == HALVES {
+                progress(1);
+            }
             let (mut sum, mut wsum) = (Rgb::BLACK, 0.0f32);
             neighbours(&records, i, &mut |rec, wgt| {
                 sum += rec.e * wgt;

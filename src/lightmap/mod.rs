@@ -15,7 +15,10 @@
 //!    geometry that lies behind them through a ray-probe closure. An estimator
 //!    (photon map or radiosity) then gives each sample its irradiance, and a
 //!    texel's value is the weighted sum.
-//! 3. [`dilate`]: [`dilate()`](dilate::dilate) fills the gutter around charts
+//! 3. [`bake`](bake::bake) fills every texel from an estimator, as the mean of two
+//!    half-bakes, and [`quality`] measures the result as an engine would show it (noise,
+//!    chart-edge rows, seams, leak candidates).
+//! 4. [`dilate`]: [`dilate()`](dilate::dilate) fills the gutter around charts
 //!    from covered texels so bilinear lookups at chart edges stay clean.
 //!
 //! UVs follow glTF: `v = 0` is the image's top row, texel `(x, y)` covers
@@ -26,6 +29,7 @@ pub mod atlas;
 pub mod bake;
 pub mod dilate;
 pub mod lookup;
+pub mod quality;
 pub mod texels;
 
 pub use atlas::{

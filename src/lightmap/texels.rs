@@ -95,6 +95,10 @@ pub struct TexelLayout {
     /// Approximate world-space side of each texel in metres (square root of
     /// the surface area one texel covers), 0 for uncovered texels.
     pub footprints: Vec<f32>,
+    /// Texels with a sample that push-out moved past a back face or dropped
+    /// inside geometry: where light could leak, the map-quality report's leak
+    /// candidates.
+    pub leak_candidates: usize,
 }
 
 impl TexelLayout {
@@ -145,8 +149,9 @@ const TANGENT_REACH: f32 = 1.5;
 /// sample as inside geometry.
 const INSIDE_REACH: f32 = 2.0;
 /// Ray origins are lifted off the surface by this many footprints, so rays
-/// along the tangent plane do not hit their own triangle.
-const ORIGIN_LIFT: f32 = 1e-3;
+/// along the tangent plane do not hit their own triangle, nor skim the edge of
+/// an adjacent face at a convex corner.
+const ORIGIN_LIFT: f32 = 1e-2;
 /// A pushed sample ends this many footprints in front of the back face it
 /// passed.
 const PUSH_LIFT: f32 = 0.05;
@@ -168,11 +173,13 @@ struct Fragment {
     triangle: u32,
 }
 
-/// One texel's result: how many samples it kept and its footprint.
+/// One texel's result: how many samples it kept, its footprint, and whether
+/// push-out moved or dropped one of its samples.
 struct TexelRecord {
     texel: u64,
     count: u32,
     footprint: f32,
+    pushed: bool,
 }
 
 /// A triangle with its atlas position (in texels of its page) and world
@@ -240,12 +247,13 @@ pub fn rasterize(
             for run in chunk {
                 let first = samples.len();
                 let footprint = raster.texel(&fragments[run.clone()], &mut scratch, &mut samples);
-                push_out(&mut samples, first, footprint, probe);
+                let pushed = push_out(&mut samples, first, footprint, probe);
                 let count = (samples.len() - first) as u32;
                 texels.push(TexelRecord {
                     texel: fragments[run.start].texel,
                     count,
                     footprint,
+                    pushed,
                 });
             }
             (texels, samples)
@@ -255,9 +263,11 @@ pub fn rasterize(
     let texel_count = atlas.width as usize * atlas.height as usize * atlas.pages as usize;
     let mut counts = vec![0u32; texel_count];
     let mut footprints = vec![0.0f32; texel_count];
+    let mut leak_candidates = 0;
     let mut samples = Vec::with_capacity(tasks.iter().map(|t| t.1.len()).sum());
     for (texels, task_samples) in tasks {
         for t in texels {
+            leak_candidates += t.pushed as usize;
             counts[t.texel as usize] = t.count;
             if t.count > 0 {
                 footprints[t.texel as usize] = t.footprint;
@@ -279,6 +289,7 @@ pub fn rasterize(
         offsets,
         samples,
         footprints,
+        leak_candidates,
     }
 }
 
@@ -605,19 +616,31 @@ fn clip(t: &[DVec2; 3], lo: DVec2, hi: DVec2) -> Piece {
 }
 
 /// Moves the samples from `first` on out of geometry behind them, drops those
-/// still inside geometry and renormalises the weights of the rest.
-fn push_out(samples: &mut Vec<TexelSample>, first: usize, footprint: f32, probe: &RayProbeFn) {
+/// still inside geometry and renormalises the weights of the rest; true when
+/// any sample was moved or dropped.
+fn push_out(
+    samples: &mut Vec<TexelSample>,
+    first: usize,
+    footprint: f32,
+    probe: &RayProbeFn,
+) -> bool {
     let mut kept = first;
+    let mut changed = false;
     for i in first..samples.len() {
         let mut s = samples[i];
-        if let Some(p) = pushed(s.position, s.geometric_normal, footprint, probe) {
-            s.position = p;
-            samples[kept] = s;
-            kept += 1;
+        match pushed(s.position, s.geometric_normal, footprint, probe) {
+            Some(p) => {
+                changed |= p != s.position;
+                s.position = p;
+                samples[kept] = s;
+                kept += 1;
+            }
+            None => changed = true,
         }
     }
     samples.truncate(kept);
     normalise(&mut samples[first..]);
+    changed
 }
 
 /// Where a sample at `p` with geometric normal `n` ends up: moved past any

@@ -149,6 +149,18 @@ pub fn r2(index: u32, shift: Vec2) -> Vec2 {
     Vec2::new((x + shift.x).fract(), (y + shift.y).fract())
 }
 
+/// Point `index` of Roberts' R3 sequence (the 3D generalisation of [`r2`], from the root
+/// g ≈ 1.2207 of x⁴ = x + 1), toroidally shifted by `shift` (Cranley–Patterson rotation): a
+/// progressive low-discrepancy sequence in [0,1)³, so any prefix is well stratified.
+pub fn r3(index: u32, shift: [f32; 3]) -> [f32; 3] {
+    const G: f64 = 1.220_744_084_605_759_5;
+    let a = [1.0 / G, 1.0 / (G * G), 1.0 / (G * G * G)];
+    [0, 1, 2].map(|d| {
+        let x = (0.5 + a[d] * index as f64).fract() as f32;
+        ((x + shift[d]).fract()).min(ONE_MINUS_EPSILON)
+    })
+}
+
 /// Element `index` of a pseudo-random permutation of 0..n chosen by `seed` (Kensler's hashed
 /// permutation, "Correlated Multi-Jittered Sampling", 2013). Reordering the points of one
 /// low-discrepancy sequence by permutations with different seeds gives sample dimensions that

@@ -22,6 +22,7 @@ use crate::math::{Rgb, Rng};
 use crate::output::{self, OutputDir, RgbaImage};
 use crate::photon::{trace_photons, PhotonMaps, PhotonSettings};
 use crate::render::{select_camera, PinholeCamera};
+use crate::scene::DirectSampling;
 use crate::scene::{Scene, SurfaceHit};
 use glam::Vec2;
 use rayon::prelude::*;
@@ -496,7 +497,7 @@ pub fn photon_convergence(
             let estimator = |indirect| PhotonEstimator {
                 scene,
                 maps,
-                area_samples: 0,
+                direct: DirectSampling::PUNCTUAL_ONLY,
                 gather_rays: gather_rays * STUDY_GATHER_FACTOR,
                 indirect,
             };

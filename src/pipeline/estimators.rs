@@ -7,7 +7,7 @@ use crate::lightmap::TexelSample;
 use crate::math::{Rgb, Rng};
 use crate::photon::{PhotonMaps, PhotonPaths};
 use crate::radiosity::{Irradiance, RadiositySolution};
-use crate::scene::Scene;
+use crate::scene::{DirectSampling, Scene};
 use glam::Vec3;
 
 /// A texel sample as a ray origin: its position with a conservative floating-point error
@@ -35,8 +35,8 @@ pub enum PhotonIndirect {
 pub struct PhotonEstimator<'a> {
     pub scene: &'a Scene,
     pub maps: &'a PhotonMaps,
-    /// Shadow-ray samples over the area lights per texel sample.
-    pub area_samples: u32,
+    /// How direct light from area lights is sampled at each texel sample.
+    pub direct: DirectSampling,
     /// Final-gather rays per irradiance-cache record.
     pub gather_rays: u32,
     pub indirect: PhotonIndirect,
@@ -48,7 +48,7 @@ impl IrradianceEstimator for PhotonEstimator<'_> {
             &sample_position(s),
             s.geometric_normal,
             s.normal,
-            self.area_samples,
+            &self.direct,
             rng,
         )
     }

@@ -19,11 +19,12 @@ pub use unwrap::{unwrap, SceneAtlas};
 use crate::error::{Error, Result};
 use crate::lightmap::bake::{bake, BakeSettings, BakeStats, Component, Lightmap};
 use crate::lightmap::lookup::LightmapLookup;
+use crate::lightmap::quality::{MapQuality, SeamTriangle};
 use crate::lightmap::{AtlasSettings, DEFAULT_TEXELS_PER_UNIT};
 use crate::output::{self, OutputDir, RgbaImage};
 use crate::photon::{trace_photons, PhotonSettings};
 use crate::radiosity::{FormFactorMethod, RadiositySettings, Solver};
-use crate::scene::Scene;
+use crate::scene::{DirectSampling, Scene};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
@@ -51,8 +52,9 @@ pub struct QualitySettings {
     pub photons: u64,
     /// Final-gather rays per irradiance-cache record.
     pub gather_rays: u32,
-    /// Area-light shadow samples per texel sample.
-    pub area_samples: u32,
+    /// Direct light from area lights per texel sample: shadow rays per round, their cap in
+    /// penumbrae and the error target.
+    pub direct: DirectSampling,
     /// Sample points per partly covered texel.
     pub samples_per_texel: u32,
     /// Texels between irradiance-cache seeds.
@@ -68,7 +70,11 @@ impl Quality {
             Quality::Preview => QualitySettings {
                 photons: 200_000,
                 gather_rays: 64,
-                area_samples: 4,
+                direct: DirectSampling {
+                    shadow_rays: 2,
+                    max_shadow_rays: 16,
+                    target_error: 0.05,
+                },
                 samples_per_texel: 2,
                 cache_spacing: 4,
                 texel_budget: 1.0e6,
@@ -76,7 +82,11 @@ impl Quality {
             Quality::Default => QualitySettings {
                 photons: 300_000,
                 gather_rays: 256,
-                area_samples: 16,
+                direct: DirectSampling {
+                    shadow_rays: 8,
+                    max_shadow_rays: 128,
+                    target_error: 0.02,
+                },
                 samples_per_texel: 4,
                 cache_spacing: 4,
                 texel_budget: 4.0e6,
@@ -84,7 +94,11 @@ impl Quality {
             Quality::Production => QualitySettings {
                 photons: 2_000_000,
                 gather_rays: 1024,
-                area_samples: 64,
+                direct: DirectSampling {
+                    shadow_rays: 32,
+                    max_shadow_rays: 512,
+                    target_error: 0.01,
+                },
                 samples_per_texel: 8,
                 cache_spacing: 2,
                 texel_budget: 16.0e6,
@@ -264,11 +278,13 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
             maps.precompute_irradiance(4);
             progress.finish(stage);
         }
+        // Each of the bake's two half-bakes gathers half the rays; direct light is cheap and
+        // sampled to its error target in each.
         let estimator = PhotonEstimator {
             scene: &scene,
             maps: &maps,
-            area_samples: q.area_samples,
-            gather_rays: q.gather_rays,
+            direct: q.direct,
+            gather_rays: q.gather_rays.div_ceil(2),
             indirect: opts.indirect,
         };
         let stage = progress.stage("light map", covered);
@@ -276,7 +292,10 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
         let (lightmap, stats) = bake(&layout, &estimator, &bake_settings, &counter);
         drop(counter);
         progress.finish(stage);
+        let quality = map_quality(&scene, &scene_atlas, &layout, &lightmap, &atlas_settings);
+        progress.note(&quality_line("photon", &quality));
         report["photon"] = json!({
+            "map_quality": quality,
             "photons": maps.stats,
             "energy_imbalance": maps.stats.energy_imbalance(),
             "photon_bytes": std::mem::size_of::<crate::photon::Photon>(),
@@ -292,7 +311,9 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
     if matches!(opts.method, Method::Radiosity | Method::Both) {
         let (lightmap, stats, radiosity_report) =
             radiosity_lightmap(&scene, &layout, opts, &bake_settings, progress)?;
+        let quality = map_quality(&scene, &scene_atlas, &layout, &lightmap, &atlas_settings);
         report["radiosity"] = radiosity_report;
+        report["radiosity"]["map_quality"] = json!(quality);
         report["radiosity"]["bake"] = json!(stats);
         maps_written.push(("radiosity", lightmap));
     }
@@ -346,6 +367,45 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
         run_compare(&out, progress)?;
     }
     Ok(Baked { out, report })
+}
+
+/// The map-quality figures of a baked light map ([`crate::lightmap::quality`]).
+fn map_quality(
+    scene: &Scene,
+    scene_atlas: &SceneAtlas,
+    layout: &crate::lightmap::TexelLayout,
+    map: &Lightmap,
+    atlas: &AtlasSettings,
+) -> MapQuality {
+    let triangles: Vec<Option<SeamTriangle>> = scene_atlas
+        .triangle_uvs(scene)
+        .into_iter()
+        .zip(&scene.triangles)
+        .map(|(uv, t)| {
+            uv.map(|uv| SeamTriangle {
+                corners: [t.v0, t.v1, t.v2],
+                uv,
+            })
+        })
+        .collect();
+    crate::lightmap::quality::measure(map, &triangles, atlas.padding, layout.leak_candidates)
+}
+
+/// The map-quality figures as one terminal line.
+fn quality_line(method: &str, q: &MapQuality) -> String {
+    format!(
+        "{method} map quality: noise median {:.2}% p95 {:.2}%; {} of {} chart-edge rows depart \
+         from their neighbours (worst {:.1}%); {} seam edges, discontinuity {:.2}%; {} leak \
+         candidates",
+        100.0 * q.noise_median,
+        100.0 * q.noise_p95,
+        q.edge_rows_departing,
+        q.edge_rows,
+        100.0 * q.edge_worst_departure,
+        q.seam_edges,
+        100.0 * q.seam_discontinuity,
+        q.leak_candidates
+    )
 }
 
 /// Fills the atlas from a radiosity solution of the scene.
@@ -441,8 +501,9 @@ pub fn page_image(map: &Lightmap, c: Component, page: u32, padding: u32) -> Rgba
     }
 }
 
-/// `DIR/<method>/{direct,indirect,total}.exr` (with `-<page>` for pages after the first) and
-/// the tone-mapped `total.png` preview.
+/// `DIR/<method>/{direct,indirect,total}.exr` (with `-<page>` for pages after the first), the
+/// tone-mapped `total.png` preview, and `noise.exr`: each texel's relative noise in total
+/// light, |A − B|/(A + B) of its two half-bakes, in every channel.
 fn write_lightmaps(dir: &OutputDir, method: &str, map: &Lightmap, padding: u32) -> Result<()> {
     let folder = dir.join(method);
     std::fs::create_dir_all(&folder).map_err(|e| Error::output(&folder, e))?;
@@ -462,6 +523,19 @@ fn write_lightmaps(dir: &OutputDir, method: &str, map: &Lightmap, padding: u32) 
                     .map_err(|e| Error::output(&png, e))?;
             }
         }
+        let n = (map.width * map.height) as usize;
+        let noise = RgbaImage {
+            width: map.width,
+            height: map.height,
+            pixels: (page as usize * n..(page as usize + 1) * n)
+                .map(|i| {
+                    let v = map.noise[i];
+                    [v, v, v, if map.covered[i] { 1.0 } else { 0.0 }]
+                })
+                .collect(),
+        };
+        let path = folder.join(format!("noise{suffix}.exr"));
+        output::write_exr(&path, &noise).map_err(|e| Error::output(&path, e))?;
     }
     Ok(())
 }

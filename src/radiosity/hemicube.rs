@@ -17,8 +17,8 @@
 //! triangles are occluders.
 
 use super::form_factors::FormFactors;
-use super::lambert::point_to_polygon;
 use super::patches::PatchSet;
+use crate::geometry::lambert::point_to_polygon;
 use crate::math::Frame;
 use crate::scene::Scene;
 use glam::{DVec3, Vec3};

@@ -43,7 +43,6 @@ pub mod direct;
 pub mod form_factors;
 mod gathering;
 pub mod hemicube;
-pub mod lambert;
 pub mod linear;
 pub mod patches;
 pub mod raycast;

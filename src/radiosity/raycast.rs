@@ -9,8 +9,8 @@
 //! points from its own counter-based stream, so rows do not depend on thread scheduling.
 
 use super::form_factors::FormFactors;
-use super::lambert::point_to_polygon;
 use super::patches::{Patch, PatchSet};
+use crate::geometry::lambert::point_to_polygon;
 use crate::geometry::SurfacePosition;
 use crate::math::rng::Domain;
 use crate::math::{sampling, Rng};

@@ -15,7 +15,7 @@ pub mod fixtures;
 mod load;
 mod summary;
 
-pub use direct::AreaLightSampler;
+pub use direct::{AreaLightSampler, DirectSampling, PENUMBRA_FLOOR};
 pub use load::{load, LoadStats};
 pub use summary::{LightSummary, MaterialKinds, SceneSummary};
 

@@ -1,0 +1,130 @@
+//! The light-mapped glTF: the source asset rewritten as one self-contained .glb whose
+//! light-mapped primitives carry TEXCOORD_1 and whose materials point at the baked light map
+//! through `MOZ_lightmap`.
+//!
+//! The rewrite works on the source's JSON as a `serde_json::Value`, so everything it does not
+//! touch (cameras, lights, scenes, skins, animations, unknown extensions and extras) passes
+//! through as written. What changes:
+//! - **meshes**: every node with light-mapped primitives gets a mesh of its own (a mesh drawn by
+//!   several nodes is duplicated, since each instance has its own atlas region); its listed
+//!   primitives are rebuilt, its others copied. Source meshes that no other node draws are
+//!   dropped; the rest keep their order, followed by the per-node meshes.
+//! - **rebuilt primitives**: every source attribute (and morph target) is re-gathered through
+//!   `xref`, keeping its component type; TEXCOORD_1 is the light-map UV set (replacing any
+//!   source TEXCOORD_1); a primitive without TEXCOORD_0 gets TEXCOORD_0 pointing at the same
+//!   accessor, since the Khronos validator rejects TEXCOORD_1 without TEXCOORD_0; indices are
+//!   u16 when fewer than 65 536 vertices, else u32; the mode is triangles. POSITION accessors
+//!   get exact min/max.
+//! - **materials**: a material drawn by light-mapped primitives gets `MOZ_lightmap`; if plain
+//!   primitives draw it too, the light-mapped ones get a copy. Light-mapped primitives without a
+//!   material get a new default material.
+//! - **buffers**: one buffer, the GLB binary chunk, holding the source buffer views still used,
+//!   the source images that were external files or data URIs, the new geometry and the light
+//!   map. Accessors and buffer views only the replaced primitives used are dropped.
+//!
+//! ## Data flow
+//! [`write_lightmapped_glb`] runs the stages in this order, one file each:
+//! 1. `SourceGltf::load`: the source's JSON and the bytes of its buffers;
+//! 2. `plan`: checks every [`LightmappedPrimitive`] against the source and decides, before
+//!    anything is written, which meshes are kept, which nodes get their own mesh, which
+//!    materials are light-mapped and which source accessors stay live;
+//! 3. `rewrite`: copies the live buffer views and accessors into the new binary chunk and
+//!    embeds the source images (`copy_source_data`);
+//! 4. `mesh`: writes the output meshes, rebuilding the listed primitives over their new
+//!    vertices with TEXCOORD_1;
+//! 5. `encode`: encodes the light map as a PNG with its texture and sampler, and the
+//!    intensity k;
+//! 6. `material`: adds `MOZ_lightmap` to the light-mapped materials;
+//! 7. `rewrite` again (`remap_references`): nodes, skins, animations and instancing point at
+//!    the output meshes and accessors;
+//! 8. `container`: the JSON and the binary chunk as one GLB file.
+//!
+//! ## Light-map encoding
+//! An 8-bit PNG cannot hold HDR irradiance, so the light map is stored scaled and sRGB-encoded:
+//! with k the 99.9th percentile of max(R, G, B) over the covered texels (alpha > 0),
+//! PNG value = sRGB_OETF(clamp(E / k, 0, 1)) per channel, gutters included (they matter to
+//! bilinear filtering), no alpha. `MOZ_lightmap.intensity` = k, so a loader that decodes the
+//! texture as sRGB (three.js: `colorSpace = SRGBColorSpace`) and multiplies by the intensity
+//! gets E in W/m² back, which is three.js's `lightMap` convention (outgoing radiance =
+//! albedo · E / π). The 0.1 % brightest texels clip. The texture's `extras.kiln` repeats the
+//! encoding: `{"transfer": "sRGB", "irradianceScale": k}`. Its sampler is bilinear without
+//! mipmaps (mip levels would mix neighbouring charts) and clamps to the edge.
+//!
+//! Not supported: Draco- or meshopt-compressed sources (refused: decompress first); extensions
+//! that reference accessors or buffer views, other than EXT_mesh_gpu_instancing; and references
+//! to mesh or material indices inside extensions (KHR_materials_variants mappings,
+//! KHR_animation_pointer paths), which keep their source indices.
+
+mod container;
+mod encode;
+mod material;
+mod mesh;
+mod plan;
+mod rewrite;
+
+use std::path::Path;
+
+use super::png::write_file;
+use super::source::SourceGltf;
+use super::{OutputError, RgbaImage};
+use plan::Plan;
+use rewrite::Rewrite;
+
+/// How one drawn primitive (a node's mesh primitive) gets its light-map UVs. Atlas unwrapping
+/// duplicates vertices on chart seams, so the primitive is rebuilt over new vertices.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LightmappedPrimitive {
+    /// Index of the node in the source asset; it must draw `mesh`.
+    pub node: usize,
+    /// Index of the node's mesh in the source asset.
+    pub mesh: usize,
+    /// Index of the primitive in the mesh.
+    pub primitive: usize,
+    /// For each new vertex, the index of the source vertex (in the primitive's own attribute
+    /// accessors) it copies.
+    pub xref: Vec<u32>,
+    /// Light-map UV (TEXCOORD_1) per new vertex, in [0, 1], v = 0 at the image's top row.
+    pub uv1: Vec<[f32; 2]>,
+    /// Triangle list into the new vertices (same winding as the source primitive's).
+    pub indices: Vec<u32>,
+}
+
+/// What [`write_lightmapped_glb`] wrote.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LightmappedGlb {
+    /// Irradiance in W/m² that a light-map PNG value of 1 (after sRGB decoding) stands for:
+    /// the `MOZ_lightmap` intensity.
+    pub lightmap_intensity: f32,
+    /// Size of the .glb in bytes.
+    pub byte_length: usize,
+}
+
+/// Writes `source` (.gltf with external or data-URI buffers, or .glb) as a self-contained .glb
+/// at `out` in which `primitives` are light-mapped with `lightmap` (see the module doc for what
+/// changes and for the PNG encoding).
+///
+/// Fails with a typed error naming the input when the source cannot be read or is invalid, or
+/// when an entry of `primitives` does not fit the source (wrong node, mesh or primitive,
+/// `xref` / `uv1` length mismatch, out-of-range indices, the same primitive listed twice).
+pub fn write_lightmapped_glb(
+    source: &Path,
+    primitives: &[LightmappedPrimitive],
+    lightmap: &RgbaImage,
+    out: &Path,
+) -> Result<LightmappedGlb, OutputError> {
+    lightmap.check_size()?;
+    let source = SourceGltf::load(source)?;
+    let plan = Plan::new(&source, primitives)?;
+    let mut rewrite = Rewrite::new(&source, &plan);
+    rewrite.copy_source_data()?;
+    rewrite.write_meshes()?;
+    let lightmap_intensity = rewrite.write_lightmap(lightmap, out)?;
+    rewrite.write_materials();
+    rewrite.remap_references();
+    let glb = rewrite.into_glb()?;
+    write_file(out, &glb)?;
+    Ok(LightmappedGlb {
+        lightmap_intensity,
+        byte_length: glb.len(),
+    })
+}

@@ -1,15 +1,20 @@
 //! Integration tests of `kiln::output` through its public API: EXR round trip, tone map,
 //! false-colour statistics, the atomic output folder, and the light-mapped glb (parsed back with
-//! the `gltf` crate and, where installed, checked by the Khronos glTF Validator).
+//! the `gltf` crate and, where installed, checked by the Khronos glTF Validator), down to a
+//! multi-page bake whose .glb must give every primitive its own page.
 
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use kiln::lightmap::AtlasSettings;
 use kiln::output::{
     aces_filmic, encode_png_srgb8, false_colour, false_colour_relative_difference, read_exr,
     srgb_oetf, symmetric_relative_difference, tone_map_srgb8, write_exr, write_lightmapped_glb,
     write_png_preview, write_report, LightmappedPrimitive, OutputDir, OutputError, RgbaImage,
 };
+use kiln::pipeline::{run_bake, unwrap, BakeOptions, Progress, Quality};
+use kiln::scene::srgb_to_linear;
 use serde_json::{json, Value};
 
 /// A fresh, empty scratch folder for one test.
@@ -516,6 +521,7 @@ fn fixture_primitives() -> Vec<LightmappedPrimitive> {
             [0.05, 0.05],
         ],
         indices: vec![0, 1, 2, 3, 4, 5],
+        page: 0,
     };
     let tetra = |node: usize, u0: f32| {
         let tris = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
@@ -535,6 +541,7 @@ fn fixture_primitives() -> Vec<LightmappedPrimitive> {
             xref,
             uv1,
             indices: (0..12).collect(),
+            page: 0,
         }
     };
     let triangle = LightmappedPrimitive {
@@ -544,6 +551,7 @@ fn fixture_primitives() -> Vec<LightmappedPrimitive> {
         xref: vec![0, 1, 2],
         uv1: vec![[0.6, 0.1], [0.9, 0.1], [0.6, 0.4]],
         indices: vec![0, 1, 2],
+        page: 0,
     };
     vec![quad, tetra(1, 0.05), tetra(2, 0.5), triangle]
 }
@@ -604,7 +612,13 @@ fn lightmapped_glb_regathers_attributes_and_validates() {
     let primitives = fixture_primitives();
     let lightmap = fixture_lightmap();
     let out = dir.join("scene.glb");
-    let written = write_lightmapped_glb(&fixture.gltf_path, &primitives, &lightmap, &out).unwrap();
+    let written = write_lightmapped_glb(
+        &fixture.gltf_path,
+        &primitives,
+        std::slice::from_ref(&lightmap),
+        &out,
+    )
+    .unwrap();
     assert_eq!(
         written.byte_length as u64,
         std::fs::metadata(&out).unwrap().len()
@@ -825,6 +839,84 @@ fn lightmapped_glb_regathers_attributes_and_validates() {
     }
 }
 
+/// Two atlas pages: every page gets a texture of its own, one intensity covers both, and each
+/// light-mapped primitive's material points at its own page's texture, materials being copied
+/// per page (the two tetrahedron instances share a mesh and a material but lie on different
+/// pages).
+#[test]
+fn lightmapped_glb_gives_each_page_its_own_texture() {
+    let dir = scratch("glb-pages-writer");
+    let fixture = write_fixture(&dir);
+    let mut primitives = fixture_primitives();
+    // quad, tetra A, tetra B, triangle
+    for (entry, page) in primitives.iter_mut().zip([1, 0, 1, 1]) {
+        entry.page = page;
+    }
+    let page_0 = fixture_lightmap();
+    let mut page_1 = page_0.clone();
+    for p in &mut page_1.pixels {
+        p[..3].iter_mut().for_each(|c| *c *= 2.0);
+    }
+    let out = dir.join("pages.glb");
+    let written =
+        write_lightmapped_glb(&fixture.gltf_path, &primitives, &[page_0, page_1], &out).unwrap();
+    // One scale for both pages: page 1's largest covered R, 2 · (10·30 + 15).
+    assert_eq!(written.lightmap_intensity, 630.0);
+
+    let (document, _, images) = gltf::import(&out).unwrap();
+    let json = glb_json(&out);
+    assert_eq!(json["images"].as_array().unwrap().len(), 1 + 2);
+    assert_eq!(json["textures"].as_array().unwrap().len(), 1 + 2);
+    let nodes: Vec<_> = document.nodes().collect();
+    let material_of = |n: usize| {
+        let m = nodes[n].mesh().unwrap().primitives().next().unwrap();
+        json["materials"][m.material().index().unwrap()].clone()
+    };
+    let mut textures = BTreeMap::new();
+    for entry in &primitives {
+        let moz = &material_of(entry.node)["extensions"]["MOZ_lightmap"];
+        assert_eq!(moz["texCoord"], 1, "node {}", entry.node);
+        assert_eq!(moz["intensity"].as_f64().unwrap(), 630.0);
+        let texture = moz["index"].as_u64().unwrap() as usize;
+        assert_eq!(
+            *textures.entry(entry.page).or_insert(texture),
+            texture,
+            "one texture per page"
+        );
+        // The texture decodes to its own page: texel (3, 5) holds E = 35 · (page + 1).
+        let png = &images[json["textures"][texture]["source"].as_u64().unwrap() as usize];
+        let e = 35.0 * (entry.page + 1) as f32;
+        let expected = (srgb_oetf(e / 630.0) * 255.0 + 0.5) as u8;
+        assert_eq!(
+            png.pixels[(5 * 32 + 3) * 3],
+            expected,
+            "node {}",
+            entry.node
+        );
+    }
+    assert_eq!(textures.len(), 2);
+    assert_eq!(
+        json["textures"][textures[&1]]["name"],
+        "kiln light map, page 1"
+    );
+    assert_eq!(material_of(1)["name"], "red", "page 0: changed in place");
+    assert_eq!(material_of(2)["name"], "red (light-mapped, page 1)");
+    assert_eq!(material_of(0)["name"], "textured (light-mapped, page 1)");
+    assert_eq!(
+        material_of(4)["name"],
+        "kiln light-mapped default material, page 1"
+    );
+    assert!(
+        material_of(3).get("extensions").is_none(),
+        "the plain quad keeps the plain material"
+    );
+    assert_eq!(json["materials"].as_array().unwrap().len(), 2 + 3);
+    if let Some((ok, text)) = validate(&out) {
+        assert!(ok, "glTF Validator found errors:\n{text}");
+        assert!(text.contains(" 0 errors"), "{text}");
+    }
+}
+
 #[test]
 fn lightmapped_glb_from_a_glb_source_round_trips() {
     let dir = scratch("glb-from-glb");
@@ -832,7 +924,13 @@ fn lightmapped_glb_from_a_glb_source_round_trips() {
     let primitives = fixture_primitives();
     let lightmap = fixture_lightmap();
     let first = dir.join("first.glb");
-    write_lightmapped_glb(&fixture.gltf_path, &primitives, &lightmap, &first).unwrap();
+    write_lightmapped_glb(
+        &fixture.gltf_path,
+        &primitives,
+        std::slice::from_ref(&lightmap),
+        &first,
+    )
+    .unwrap();
     // Light-map the glb again: only the plain quad (node 3), from the GLB binary chunk.
     let again = vec![LightmappedPrimitive {
         node: 3,
@@ -841,9 +939,10 @@ fn lightmapped_glb_from_a_glb_source_round_trips() {
         xref: vec![0, 1, 2, 3],
         uv1: vec![[0.5, 0.5], [1.0, 0.5], [1.0, 1.0], [0.5, 1.0]],
         indices: vec![0, 1, 2, 0, 2, 3],
+        page: 0,
     }];
     let second = dir.join("second.glb");
-    write_lightmapped_glb(&first, &again, &lightmap, &second).unwrap();
+    write_lightmapped_glb(&first, &again, std::slice::from_ref(&lightmap), &second).unwrap();
     let (document, buffers, _) = gltf::import(&second).unwrap();
     let primitive = document
         .nodes()
@@ -899,7 +998,7 @@ fn lightmapped_glb_rejects_entries_that_do_not_fit() {
     let out = dir.join("bad.glb");
     /// Spoils one entry in one way.
     type Spoil = fn(&mut LightmappedPrimitive);
-    let cases: [(&str, Spoil); 7] = [
+    let cases: [(&str, Spoil); 8] = [
         ("draws mesh", |p| p.mesh = 1),
         ("no such node", |p| p.node = 99),
         ("no such primitive", |p| p.primitive = 3),
@@ -907,12 +1006,18 @@ fn lightmapped_glb_rejects_entries_that_do_not_fit() {
         ("uv1 entries", |p| p.uv1.truncate(5)),
         ("out of range for 6 new vertices", |p| p.indices[2] = 6),
         ("triangle list", |p| p.indices.truncate(5)),
+        ("light-map page 1 does not exist (1 given)", |p| p.page = 1),
     ];
     for (expected, break_it) in cases {
         let mut primitives = fixture_primitives();
         break_it(&mut primitives[0]);
-        let err =
-            write_lightmapped_glb(&fixture.gltf_path, &primitives, &lightmap, &out).unwrap_err();
+        let err = write_lightmapped_glb(
+            &fixture.gltf_path,
+            &primitives,
+            std::slice::from_ref(&lightmap),
+            &out,
+        )
+        .unwrap_err();
         assert!(matches!(err, OutputError::InvalidPrimitive { .. }), "{err}");
         assert!(
             err.to_string().contains(expected),
@@ -922,11 +1027,23 @@ fn lightmapped_glb_rejects_entries_that_do_not_fit() {
     }
     let mut twice = fixture_primitives();
     twice.push(twice[0].clone());
-    let err = write_lightmapped_glb(&fixture.gltf_path, &twice, &lightmap, &out).unwrap_err();
+    let err = write_lightmapped_glb(
+        &fixture.gltf_path,
+        &twice,
+        std::slice::from_ref(&lightmap),
+        &out,
+    )
+    .unwrap_err();
     assert!(err.to_string().contains("listed twice"), "{err}");
 
     std::fs::write(dir.join("broken.gltf"), "{ \"asset\": {} }").unwrap();
-    let err = write_lightmapped_glb(&dir.join("broken.gltf"), &[], &lightmap, &out).unwrap_err();
+    let err = write_lightmapped_glb(
+        &dir.join("broken.gltf"),
+        &[],
+        std::slice::from_ref(&lightmap),
+        &out,
+    )
+    .unwrap_err();
     assert!(matches!(err, OutputError::Gltf { .. }), "{err}");
 }
 
@@ -944,12 +1061,13 @@ fn lightmapped_glb_uses_u32_indices_past_65535_vertices() {
             .map(|i| [(i % 256) as f32 / 256.0, (i / 256) as f32 / 256.0])
             .collect(),
         indices: (0..vertices - 1).flat_map(|i| [i, i + 1, i / 2]).collect(),
+        page: 0,
     };
     let out = dir.join("big.glb");
     write_lightmapped_glb(
         &fixture.gltf_path,
         std::slice::from_ref(&quad),
-        &fixture_lightmap(),
+        &[fixture_lightmap()],
         &out,
     )
     .unwrap();
@@ -974,5 +1092,194 @@ fn lightmapped_glb_uses_u32_indices_past_65535_vertices() {
             .into_f32()
             .collect::<Vec<_>>(),
         quad.uv1
+    );
+}
+
+// ---------------------------------------------------------------------------------------------
+// Light-mapped glb of a multi-page bake
+
+/// The sRGB decoding of an 8-bit light-map value, times the `MOZ_lightmap` intensity `k`:
+/// irradiance in W/m².
+fn decode_texel(byte: u8, k: f32) -> f32 {
+    k * srgb_to_linear(f32::from(byte) / 255.0)
+}
+
+/// The 8-bit quantisation error of the .glb encoding at irradiance `e` (W/m²) with intensity
+/// `k`: how far the decoded value may lie from min(e, k), half a code value either side in
+/// sRGB, plus f32 rounding.
+fn quantisation_bound(e: f32, k: f32) -> f32 {
+    let s = srgb_oetf(e / k);
+    let half = 0.5 / 255.0;
+    let above = srgb_to_linear((s + half).min(1.0)) - srgb_to_linear(s);
+    let below = srgb_to_linear(s) - srgb_to_linear((s - half).max(0.0));
+    k * (above.max(below) + 1e-5)
+}
+
+/// A bake whose atlas has several pages (the shipped Cornell box with its short block drawn
+/// twice more, scaled down and floating, by nodes of their own: an instanced mesh; 300 texels/m
+/// on 256² pages) gives a valid .glb in which every light-mapped primitive samples its own
+/// page: decoding the texture its material names at its TEXCOORD_1 reads the bake's EXR texels
+/// of that page, within the 8-bit quantisation, and not those of page 0.
+#[test]
+fn multi_page_bake_gives_each_primitive_its_own_page() {
+    const TEXELS_PER_UNIT: f32 = 300.0;
+    const MAX_ATLAS: u32 = 256;
+    /// The short block's mesh in the shipped scene.
+    const SHORT_BLOCK: usize = 6;
+    let dir = scratch("glb-pages");
+    let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    std::fs::copy(scenes.join("cornell-box.bin"), dir.join("cornell-box.bin")).unwrap();
+    let mut gltf: Value =
+        serde_json::from_slice(&std::fs::read(scenes.join("cornell-box.gltf")).unwrap()).unwrap();
+    for translation in [[0.3, 0.35, 0.3], [0.1, 0.3, 0.05]] {
+        let nodes = gltf["nodes"].as_array_mut().unwrap();
+        nodes.push(
+            json!({ "mesh": SHORT_BLOCK, "translation": translation, "scale": [0.4, 0.4, 0.4] }),
+        );
+        let node = nodes.len() - 1;
+        gltf["scenes"][0]["nodes"]
+            .as_array_mut()
+            .unwrap()
+            .push(json!(node));
+    }
+    let scene_path = dir.join("instanced-box.gltf");
+    std::fs::write(&scene_path, gltf.to_string()).unwrap();
+    let mut opts = BakeOptions::new(scene_path.clone());
+    opts.out = Some(dir.join("out"));
+    opts.quality = Quality::Preview;
+    opts.photons = Some(20_000);
+    opts.texels_per_unit = Some(TEXELS_PER_UNIT);
+    opts.max_atlas = MAX_ATLAS;
+    let baked = run_bake(&opts, &mut Progress::new(true)).unwrap();
+    let pages = baked.report["atlas"]["pages"].as_u64().unwrap() as usize;
+    assert!(pages >= 3, "{pages} atlas pages");
+
+    let glb = baked.out.join("scene.glb");
+    if let Some((ok, text)) = validate(&glb) {
+        assert!(ok, "glTF Validator found errors:\n{text}");
+        assert!(text.contains(" 0 errors"), "{text}");
+    }
+
+    // The bake's own record of where each primitive lies: the re-derived atlas.
+    let scene = kiln::scene::load(&scene_path).unwrap();
+    let atlas = unwrap(
+        &scene,
+        &AtlasSettings {
+            texels_per_unit: TEXELS_PER_UNIT,
+            max_size: MAX_ATLAS,
+            ..AtlasSettings::default()
+        },
+    )
+    .unwrap();
+    let entries = atlas.lightmapped_primitives(&scene);
+    let exr: Vec<RgbaImage> = (0..pages)
+        .map(|p| {
+            let suffix = if p == 0 {
+                String::new()
+            } else {
+                format!("-{p}")
+            };
+            read_exr(&baked.out.join(format!("photon/total{suffix}.exr"))).unwrap()
+        })
+        .collect();
+    let instance_pages = |mesh: usize| -> BTreeSet<u32> {
+        entries
+            .iter()
+            .filter(|e| e.mesh == mesh)
+            .map(|e| e.page)
+            .collect()
+    };
+    assert!(
+        instance_pages(SHORT_BLOCK).len() > 1,
+        "the short block's instances lie on different pages: {:?}",
+        instance_pages(SHORT_BLOCK)
+    );
+    assert!(
+        entries
+            .iter()
+            .map(|e| e.page)
+            .collect::<BTreeSet<_>>()
+            .len()
+            >= 3,
+        "light-mapped primitives on at least 3 pages"
+    );
+
+    let (document, buffers, images) = gltf::import(&glb).unwrap();
+    let json = glb_json(&glb);
+    let nodes: Vec<_> = document.nodes().collect();
+    let mut textures_used = BTreeSet::new();
+    let (mut samples, mut other_pages, mut unlike_page_0) = (0, 0, 0);
+    for entry in &entries {
+        let primitive = nodes[entry.node]
+            .mesh()
+            .unwrap()
+            .primitives()
+            .nth(entry.primitive)
+            .unwrap();
+        let material = &json["materials"][primitive.material().index().unwrap()];
+        let moz = &material["extensions"]["MOZ_lightmap"];
+        assert_eq!(moz["texCoord"], 1, "node {}", entry.node);
+        let k = moz["intensity"].as_f64().unwrap() as f32;
+        let texture = moz["index"].as_u64().unwrap() as usize;
+        textures_used.insert(texture);
+        let png = &images[json["textures"][texture]["source"].as_u64().unwrap() as usize];
+        let own = &exr[entry.page as usize];
+        assert_eq!((png.width, png.height), (own.width, own.height));
+        assert_eq!(png.format, gltf::image::Format::R8G8B8);
+
+        let reader = primitive.reader(|b| Some(&buffers[b.index()]));
+        let uv1: Vec<[f32; 2]> = reader.read_tex_coords(1).unwrap().into_f32().collect();
+        let indices: Vec<u32> = reader.read_indices().unwrap().into_u32().collect();
+        // The texels under each triangle's centroid and under the points (4, 1, 1)/6 towards
+        // its corners, the same texels in both images.
+        let weights = [
+            [2.0, 2.0, 2.0],
+            [4.0, 1.0, 1.0],
+            [1.0, 4.0, 1.0],
+            [1.0, 1.0, 4.0],
+        ];
+        for (triangle, w) in indices
+            .chunks_exact(3)
+            .flat_map(|t| weights.iter().map(move |w| (t, w)))
+        {
+            let uv = |c: usize| {
+                (0..3)
+                    .map(|k| w[k] * uv1[triangle[k] as usize][c])
+                    .sum::<f32>()
+                    / 6.0
+            };
+            let x = ((uv(0) * own.width as f32) as u32).min(own.width - 1);
+            let y = ((uv(1) * own.height as f32) as u32).min(own.height - 1);
+            let texel = &png.pixels[((y * png.width + x) * 3) as usize..][..3];
+            let decoded: [f32; 3] = std::array::from_fn(|c| decode_texel(texel[c], k));
+            let near = |expected: [f32; 4]| {
+                (0..3).all(|c| {
+                    let e = expected[c].min(k);
+                    (decoded[c] - e).abs() <= quantisation_bound(e, k)
+                })
+            };
+            assert!(
+                near(own.pixel(x, y)),
+                "node {} on page {}, texel ({x}, {y}): the .glb gives {decoded:?}, the EXR {:?}",
+                entry.node,
+                entry.page,
+                own.pixel(x, y)
+            );
+            samples += 1;
+            if entry.page != 0 {
+                other_pages += 1;
+                unlike_page_0 += usize::from(!near(exr[0].pixel(x, y)));
+            }
+        }
+    }
+    assert_eq!(textures_used.len(), pages, "one light-map texture per page");
+    // Page 0 would read other texels: the check above tells the pages apart.
+    assert!(
+        other_pages > 0 && unlike_page_0 * 10 >= other_pages * 9,
+        "{unlike_page_0} of {other_pages} samples off page 0 differ from page 0"
+    );
+    println!(
+        "{samples} points sampled on {pages} pages, {other_pages} off page 0, \
+         {unlike_page_0} of them unlike page 0"
     );
 }

@@ -3,11 +3,11 @@
 //! them.
 //!
 //! ## Data flow
-//! The bake hands this module plain data: an [`RgbaImage`] of irradiance E (W/m², linear RGB,
-//! not multiplied by albedo; alpha = 1 where a chart covers the texel; row 0 at the top, which
-//! is where glTF's v = 0 lies) and, per light-mapped primitive, a [`LightmappedPrimitive`]
-//! (the atlas unwrap's vertex cross-reference, light-map UVs and triangles). Nothing here
-//! depends on another kiln module.
+//! The bake hands this module plain data: an [`RgbaImage`] per atlas page of irradiance E
+//! (W/m², linear RGB, not multiplied by albedo; alpha = 1 where a chart covers the texel; row 0
+//! at the top, which is where glTF's v = 0 lies) and, per light-mapped primitive, a
+//! [`LightmappedPrimitive`] (the atlas unwrap's vertex cross-reference, light-map UVs,
+//! triangles and page). Nothing here depends on another kiln module.
 //!
 //! A run writes into an [`OutputDir`], a hidden temporary sibling of the final folder:
 //! - `lightmap.exr` by [`write_exr`]: the exact f32 values, ZIP-compressed; [`read_exr`] reads
@@ -16,10 +16,11 @@
 //!   sRGB OETF; uncovered texels as a checker;
 //! - difference images by [`false_colour_relative_difference`] and [`encode_png_srgb8`], with
 //!   [`DifferenceStats`];
-//! - `<scene>.glb` by [`write_lightmapped_glb`]: the source scene with TEXCOORD_1, the light map
-//!   embedded as an 8-bit sRGB PNG scaled by the `MOZ_lightmap` intensity k (the 99.9th
-//!   percentile of the covered texels' brightest channel: PNG value 1 stands for k W/m²; see
-//!   [`glb`] for the details);
+//! - `<scene>.glb` by [`write_lightmapped_glb`]: the source scene with TEXCOORD_1, each atlas
+//!   page's light map embedded as an 8-bit sRGB PNG of its own, scaled by the `MOZ_lightmap`
+//!   intensity k common to all pages (the 99.9th percentile of the covered texels' brightest
+//!   channel: PNG value 1 stands for k W/m²), each light-mapped material pointing at its
+//!   primitives' page (see [`glb`] for the details);
 //! - `report.json` by [`write_report`];
 //!
 //! and [`OutputDir::commit`] renames the folder into place, so a failed run leaves the previous

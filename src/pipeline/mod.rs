@@ -322,14 +322,15 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
     for (method, lightmap) in &maps_written {
         write_lightmaps(&dir, method, lightmap, atlas_settings.padding)?;
     }
-    // The .glb carries the photon map when there is one (the radiosity one otherwise).
+    // The .glb carries the photon map when there is one (the radiosity one otherwise), every
+    // page of it.
     let (_, glb_map) = &maps_written[0];
-    let total = page_image(glb_map, Component::Total, 0, atlas_settings.padding);
+    let pages = page_images(glb_map, Component::Total, atlas_settings.padding);
     let glb_path = dir.join("scene.glb");
     let glb = output::write_lightmapped_glb(
         &scene.source,
         &scene_atlas.lightmapped_primitives(&scene),
-        &total,
+        &pages,
         &glb_path,
     )
     .map_err(|e| Error::output(&glb_path, e))?;
@@ -430,15 +431,17 @@ fn texels_per_patch(
     })
 }
 
-/// One page of one component as an image.
-pub fn page_image(map: &Lightmap, c: Component, page: u32, padding: u32) -> RgbaImage {
+/// Every page of one component, page after page, as images.
+pub fn page_images(map: &Lightmap, c: Component, padding: u32) -> Vec<RgbaImage> {
     let n = (map.width * map.height) as usize;
-    let px = map.rgba(c, padding);
-    RgbaImage {
-        width: map.width,
-        height: map.height,
-        pixels: px[page as usize * n..(page as usize + 1) * n].to_vec(),
-    }
+    map.rgba(c, padding)
+        .chunks_exact(n)
+        .map(|pixels| RgbaImage {
+            width: map.width,
+            height: map.height,
+            pixels: pixels.to_vec(),
+        })
+        .collect()
 }
 
 /// `DIR/<method>/{direct,indirect,total}.exr` (with `-<page>` for pages after the first) and
@@ -446,19 +449,18 @@ pub fn page_image(map: &Lightmap, c: Component, page: u32, padding: u32) -> Rgba
 fn write_lightmaps(dir: &OutputDir, method: &str, map: &Lightmap, padding: u32) -> Result<()> {
     let folder = dir.join(method);
     std::fs::create_dir_all(&folder).map_err(|e| Error::output(&folder, e))?;
-    for page in 0..map.pages {
-        let suffix = if page == 0 {
-            String::new()
-        } else {
-            format!("-{page}")
-        };
-        for c in Component::ALL {
-            let img = page_image(map, c, page, padding);
+    for c in Component::ALL {
+        for (page, img) in page_images(map, c, padding).iter().enumerate() {
+            let suffix = if page == 0 {
+                String::new()
+            } else {
+                format!("-{page}")
+            };
             let path = folder.join(format!("{}{suffix}.exr", c.name()));
-            output::write_exr(&path, &img).map_err(|e| Error::output(&path, e))?;
+            output::write_exr(&path, img).map_err(|e| Error::output(&path, e))?;
             if c == Component::Total {
                 let png = folder.join(format!("total{suffix}.png"));
-                output::write_png_preview(&png, &img, output::auto_exposure(&img))
+                output::write_png_preview(&png, img, output::auto_exposure(img))
                     .map_err(|e| Error::output(&png, e))?;
             }
         }

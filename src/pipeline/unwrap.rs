@@ -181,7 +181,8 @@ impl SceneAtlas {
         out
     }
 
-    /// The glTF rewrite of every light-mapped node primitive (page 0 of the atlas).
+    /// The glTF rewrite of every light-mapped node primitive, each on its instance's atlas
+    /// page.
     pub fn lightmapped_primitives(&self, scene: &Scene) -> Vec<LightmappedPrimitive> {
         let mut out = Vec::new();
         for (m, &p) in self.primitive_of_mesh.iter().enumerate() {
@@ -199,6 +200,7 @@ impl SceneAtlas {
                         .map(|uv| uv.to_array())
                         .collect(),
                     indices: mesh.indices.clone(),
+                    page: mesh.instances[j].page,
                 });
             }
         }

@@ -580,8 +580,8 @@ fn punctual_light(light: &gltf::khr_lights_punctual::Light, world: Mat4) -> Ligh
     }
 }
 
-/// sRGB transfer function decode (IEC 61966-2-1).
-pub(crate) fn srgb_to_linear(c: f32) -> f32 {
+/// sRGB transfer function decode (IEC 61966-2-1): an encoded value in [0, 1] to linear.
+pub fn srgb_to_linear(c: f32) -> f32 {
     if c <= 0.04045 {
         c / 12.92
     } else {

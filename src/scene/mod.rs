@@ -16,7 +16,7 @@ mod load;
 mod summary;
 
 pub use direct::AreaLightSampler;
-pub use load::{load, LoadStats};
+pub use load::{load, srgb_to_linear, LoadStats};
 pub use summary::{LightSummary, MaterialKinds, SceneSummary};
 
 use crate::geometry::{Bvh, Hit, Ray, SurfacePosition, Triangle};

@@ -143,7 +143,7 @@ impl Rewrite<'_> {
         object.insert("indices".into(), json!(self.accessors.len() - 1));
         object.insert(
             "material".into(),
-            json!(self.lightmapped_material(index(source, "material"))),
+            json!(self.lightmapped_material(index(source, "material"), entry.page)),
         );
         Ok(primitive)
     }

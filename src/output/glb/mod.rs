@@ -1,6 +1,6 @@
 //! The light-mapped glTF: the source asset rewritten as one self-contained .glb whose
-//! light-mapped primitives carry TEXCOORD_1 and whose materials point at the baked light map
-//! through `MOZ_lightmap`.
+//! light-mapped primitives carry TEXCOORD_1 and whose materials point, through `MOZ_lightmap`,
+//! at the baked light map of their atlas page: one embedded texture per page.
 //!
 //! The rewrite works on the source's JSON as a `serde_json::Value`, so everything it does not
 //! touch (cameras, lights, scenes, skins, animations, unknown extensions and extras) passes
@@ -15,12 +15,16 @@
 //!   accessor, since the Khronos validator rejects TEXCOORD_1 without TEXCOORD_0; indices are
 //!   u16 when fewer than 65 536 vertices, else u32; the mode is triangles. POSITION accessors
 //!   get exact min/max.
-//! - **materials**: a material drawn by light-mapped primitives gets `MOZ_lightmap`; if plain
-//!   primitives draw it too, the light-mapped ones get a copy. Light-mapped primitives without a
-//!   material get a new default material.
+//! - **materials**: a material drawn by light-mapped primitives gets `MOZ_lightmap` with the
+//!   texture of their page, one material per (material, page): a material no plain primitive
+//!   draws is changed in place for its lowest page and copied for each further page ("name
+//!   (light-mapped, page p)"); if plain primitives draw it too, the light-mapped ones get a
+//!   copy per page ("name (light-mapped)" for page 0). Light-mapped primitives without a
+//!   material get a new default material per page. An instanced mesh's nodes, each with its
+//!   own mesh, thus sample their own pages.
 //! - **buffers**: one buffer, the GLB binary chunk, holding the source buffer views still used,
 //!   the source images that were external files or data URIs, the new geometry and the light
-//!   map. Accessors and buffer views only the replaced primitives used are dropped.
+//!   maps. Accessors and buffer views only the replaced primitives used are dropped.
 //!
 //! ## Data flow
 //! [`write_lightmapped_glb`] runs the stages in this order, one file each:
@@ -32,23 +36,28 @@
 //!    embeds the source images (`copy_source_data`);
 //! 4. `mesh`: writes the output meshes, rebuilding the listed primitives over their new
 //!    vertices with TEXCOORD_1;
-//! 5. `encode`: encodes the light map as a PNG with its texture and sampler, and the
-//!    intensity k;
-//! 6. `material`: adds `MOZ_lightmap` to the light-mapped materials;
+//! 5. `encode`: encodes each light-map page as a PNG with its texture (one sampler for all),
+//!    and the intensity k;
+//! 6. `material`: adds `MOZ_lightmap` to the light-mapped materials, one per page;
 //! 7. `rewrite` again (`remap_references`): nodes, skins, animations and instancing point at
 //!    the output meshes and accessors;
 //! 8. `container`: the JSON and the binary chunk as one GLB file.
 //!
 //! ## Light-map encoding
-//! An 8-bit PNG cannot hold HDR irradiance, so the light map is stored scaled and sRGB-encoded:
-//! with k the 99.9th percentile of max(R, G, B) over the covered texels (alpha > 0),
-//! PNG value = sRGB_OETF(clamp(E / k, 0, 1)) per channel, gutters included (they matter to
-//! bilinear filtering), no alpha. `MOZ_lightmap.intensity` = k, so a loader that decodes the
+//! An 8-bit PNG cannot hold HDR irradiance, so each light-map page is stored scaled and
+//! sRGB-encoded: with k the 99.9th percentile of max(R, G, B) over the covered texels
+//! (alpha > 0) of all pages together, PNG value = sRGB_OETF(clamp(E / k, 0, 1)) per channel,
+//! gutters included (they matter to bilinear filtering), no alpha. One k for all pages, so the
+//! per-page materials differ only in their texture, a PNG value means the same irradiance on
+//! every page, and `LightmappedGlb::lightmap_intensity` is one number; a dim page pays with
+//! coarser steps than a scale of its own would give (8-bit sRGB steps are relative: 0.9 % of
+//! the value near k, 6 % at k/100). `MOZ_lightmap.intensity` = k, so a loader that decodes the
 //! texture as sRGB (three.js: `colorSpace = SRGBColorSpace`) and multiplies by the intensity
 //! gets E in W/m² back, which is three.js's `lightMap` convention (outgoing radiance =
 //! albedo · E / π). The 0.1 % brightest texels clip. The texture's `extras.kiln` repeats the
-//! encoding: `{"transfer": "sRGB", "irradianceScale": k}`. Its sampler is bilinear without
-//! mipmaps (mip levels would mix neighbouring charts) and clamps to the edge.
+//! encoding: `{"transfer": "sRGB", "irradianceScale": k}`. Page p's image and texture are
+//! named "kiln light map, page p" ("kiln light map" for page 0). Their one sampler is bilinear
+//! without mipmaps (mip levels would mix neighbouring charts) and clamps to the edge.
 //!
 //! Not supported: Draco- or meshopt-compressed sources (refused: decompress first); extensions
 //! that reference accessors or buffer views, other than EXT_mesh_gpu_instancing; and references
@@ -87,38 +96,45 @@ pub struct LightmappedPrimitive {
     pub uv1: Vec<[f32; 2]>,
     /// Triangle list into the new vertices (same winding as the source primitive's).
     pub indices: Vec<u32>,
+    /// The atlas page `uv1` lies on: the index of its light map in the pages given to
+    /// [`write_lightmapped_glb`].
+    pub page: u32,
 }
 
 /// What [`write_lightmapped_glb`] wrote.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LightmappedGlb {
     /// Irradiance in W/m² that a light-map PNG value of 1 (after sRGB decoding) stands for:
-    /// the `MOZ_lightmap` intensity.
+    /// the `MOZ_lightmap` intensity, the same for every page.
     pub lightmap_intensity: f32,
     /// Size of the .glb in bytes.
     pub byte_length: usize,
 }
 
 /// Writes `source` (.gltf with external or data-URI buffers, or .glb) as a self-contained .glb
-/// at `out` in which `primitives` are light-mapped with `lightmap` (see the module doc for what
-/// changes and for the PNG encoding).
+/// at `out` in which `primitives` are light-mapped with `lightmaps`, the irradiance of each
+/// atlas page in W/m² (`lightmaps[p]` is page p; see the module doc for what changes and for
+/// the PNG encoding). Every page becomes a texture of its own.
 ///
 /// Fails with a typed error naming the input when the source cannot be read or is invalid, or
 /// when an entry of `primitives` does not fit the source (wrong node, mesh or primitive,
-/// `xref` / `uv1` length mismatch, out-of-range indices, the same primitive listed twice).
+/// `xref` / `uv1` length mismatch, out-of-range indices, the same primitive listed twice, a
+/// page with no light map).
 pub fn write_lightmapped_glb(
     source: &Path,
     primitives: &[LightmappedPrimitive],
-    lightmap: &RgbaImage,
+    lightmaps: &[RgbaImage],
     out: &Path,
 ) -> Result<LightmappedGlb, OutputError> {
-    lightmap.check_size()?;
+    for lightmap in lightmaps {
+        lightmap.check_size()?;
+    }
     let source = SourceGltf::load(source)?;
-    let plan = Plan::new(&source, primitives)?;
+    let plan = Plan::new(&source, primitives, lightmaps.len())?;
     let mut rewrite = Rewrite::new(&source, &plan);
     rewrite.copy_source_data()?;
     rewrite.write_meshes()?;
-    let lightmap_intensity = rewrite.write_lightmap(lightmap, out)?;
+    let lightmap_intensity = rewrite.write_lightmaps(lightmaps, out)?;
     rewrite.write_materials();
     rewrite.remap_references();
     let glb = rewrite.into_glb()?;

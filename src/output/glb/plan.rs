@@ -14,6 +14,23 @@ use crate::output::OutputError;
 /// Extensions whose data this rewrite cannot carry over.
 const UNSUPPORTED_EXTENSIONS: [&str; 2] = ["KHR_draco_mesh_compression", "EXT_meshopt_compression"];
 
+/// A source material (None: the default material) as light-mapped primitives on one atlas
+/// page draw it. Ordered by material, then page.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(super) struct LightmappedMaterial {
+    pub(super) material: Option<usize>,
+    pub(super) page: u32,
+}
+
+/// Where a [`LightmappedMaterial`] goes in the output.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum MaterialOutput {
+    /// The source material itself gets `MOZ_lightmap`.
+    InPlace(usize),
+    /// A copy (or, for the default material, a new material) appended at this output index.
+    Copy(usize),
+}
+
 /// What goes where, decided from the source and the primitive list before anything is written.
 pub(super) struct Plan<'a> {
     /// Light-mapped nodes → (primitive index → its entry).
@@ -22,20 +39,20 @@ pub(super) struct Plan<'a> {
     pub(super) kept_meshes: BTreeMap<usize, usize>,
     /// Light-mapped node → its own output mesh index.
     pub(super) node_meshes: BTreeMap<usize, usize>,
-    /// Source materials (None: the default material) drawn by plain primitives.
-    pub(super) plain_materials: HashSet<Option<usize>>,
-    /// Source materials (None: the default material) drawn by light-mapped primitives.
-    pub(super) lightmapped_materials: BTreeSet<Option<usize>>,
+    /// The output material of each source material and page drawn by light-mapped primitives,
+    /// following the rules in the module doc.
+    pub(super) lightmapped_materials: BTreeMap<LightmappedMaterial, MaterialOutput>,
     /// Source accessors the output still references.
     pub(super) live_accessors: HashSet<usize>,
 }
 
 impl<'a> Plan<'a> {
-    /// Checks `primitives` against `source` (see [`super::write_lightmapped_glb`] for the
-    /// errors) and plans the output.
+    /// Checks `primitives` against `source` and the number of light-map pages (see
+    /// [`super::write_lightmapped_glb`] for the errors) and plans the output.
     pub(super) fn new(
         source: &SourceGltf,
         primitives: &'a [LightmappedPrimitive],
+        pages: usize,
     ) -> Result<Self, OutputError> {
         for name in UNSUPPORTED_EXTENSIONS {
             if array(&source.json, "extensionsUsed")
@@ -72,7 +89,7 @@ impl<'a> Plan<'a> {
                 .map(|m| array(m, "primitives"))
                 .and_then(|p| p.get(entry.primitive))
                 .ok_or_else(|| bad("no such primitive".into()))?;
-            check_entry(source, primitive, entry).map_err(bad)?;
+            check_entry(source, primitive, entry, pages).map_err(bad)?;
             if by_node
                 .entry(entry.node)
                 .or_default()
@@ -104,7 +121,7 @@ impl<'a> Plan<'a> {
 
         // Plain primitives: those of kept meshes and the unlisted ones of light-mapped nodes.
         let mut plain_materials = HashSet::new();
-        let mut lightmapped_materials = BTreeSet::new();
+        let mut lightmapped = BTreeSet::new();
         let mut live_accessors = HashSet::new();
         let mut plain = |primitive: &Value| {
             plain_materials.insert(index(primitive, "material"));
@@ -116,8 +133,11 @@ impl<'a> Plan<'a> {
         for (&n, listed) in &by_node {
             let mesh = &meshes[index(&nodes[n], "mesh").expect("checked above")];
             for (p, primitive) in array(mesh, "primitives").iter().enumerate() {
-                if listed.contains_key(&p) {
-                    lightmapped_materials.insert(index(primitive, "material"));
+                if let Some(entry) = listed.get(&p) {
+                    lightmapped.insert(LightmappedMaterial {
+                        material: index(primitive, "material"),
+                        page: entry.page,
+                    });
                 } else {
                     plain(primitive);
                 }
@@ -151,15 +171,46 @@ impl<'a> Plan<'a> {
             (0..source.array("accessors").len()).filter(|a| !primitive_accessors_used.contains(a)),
         );
 
+        let lightmapped_materials = material_outputs(
+            &lightmapped,
+            &plain_materials,
+            source.array("materials").len(),
+        );
         Ok(Self {
             by_node,
             kept_meshes,
             node_meshes,
-            plain_materials,
             lightmapped_materials,
             live_accessors,
         })
     }
+}
+
+/// The output of each light-mapped (material, page): a source material that no plain
+/// primitive draws gets `MOZ_lightmap` in place for the first (lowest) of its pages; every
+/// other pair, and the default material, gets a copy appended after the `source_count` source
+/// materials, in the order of `lightmapped`.
+fn material_outputs(
+    lightmapped: &BTreeSet<LightmappedMaterial>,
+    plain: &HashSet<Option<usize>>,
+    source_count: usize,
+) -> BTreeMap<LightmappedMaterial, MaterialOutput> {
+    let mut copies = 0;
+    let mut previous: Option<LightmappedMaterial> = None;
+    let mut outputs = BTreeMap::new();
+    for &key in lightmapped {
+        let first_page = previous.is_none_or(|p| p.material != key.material);
+        previous = Some(key);
+        let output = match key.material {
+            Some(m) if first_page && !plain.contains(&key.material) => MaterialOutput::InPlace(m),
+            _ => {
+                copies += 1;
+                MaterialOutput::Copy(source_count + copies - 1)
+            }
+        };
+        outputs.insert(key, output);
+    }
+    outputs
 }
 
 /// The accessor indices of a node's EXT_mesh_gpu_instancing attributes.
@@ -175,7 +226,14 @@ fn check_entry(
     source: &SourceGltf,
     primitive: &Value,
     entry: &LightmappedPrimitive,
+    pages: usize,
 ) -> Result<(), String> {
+    if entry.page as usize >= pages {
+        return Err(format!(
+            "light-map page {} does not exist ({pages} given)",
+            entry.page
+        ));
+    }
     for name in UNSUPPORTED_EXTENSIONS {
         if primitive.pointer(&format!("/extensions/{name}")).is_some() {
             return Err(format!("{name} is not supported"));

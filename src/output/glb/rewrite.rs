@@ -26,9 +26,9 @@ pub(super) struct Rewrite<'a> {
     pub(super) accessor_map: Vec<Option<usize>>,
     /// Source buffer view → output buffer view, for those kept.
     pub(super) view_map: Vec<Option<usize>>,
-    /// The light map's texture index, once written.
-    pub(super) lightmap_texture: Option<usize>,
-    /// `MOZ_lightmap.intensity`.
+    /// The light-map texture index of each atlas page, once written.
+    pub(super) lightmap_textures: Vec<usize>,
+    /// `MOZ_lightmap.intensity`, common to all pages: W/m² per decoded PNG value of 1.
     pub(super) lightmap_intensity: f32,
 }
 
@@ -43,7 +43,7 @@ impl<'a> Rewrite<'a> {
             accessors: Vec::new(),
             accessor_map: vec![None; source.array("accessors").len()],
             view_map: vec![None; source.array("bufferViews").len()],
-            lightmap_texture: None,
+            lightmap_textures: Vec::new(),
             lightmap_intensity: 1.0,
         }
     }

@@ -85,6 +85,7 @@ function parseArgs( argv ) {
 	if ( ! [ 'aces', 'reinhard' ].includes( opts.tonemap ) ) throw new Error( `--tonemap is aces or reinhard, not '${ opts.tonemap }'` );
 	if ( opts.exposure !== null && ! ( opts.exposure > 0 ) ) throw new Error( '--exposure wants a positive number' );
 	if ( ! Number.isInteger( opts.camera ) || opts.camera < 0 ) throw new Error( '--camera wants an index ≥ 0' );
+	if ( ! ( opts.timeout > 0 ) ) throw new Error( '--timeout wants a positive number of seconds' );
 	return opts;
 
 }
@@ -306,7 +307,9 @@ async function main() {
 	let browser = null;
 	try {
 
-		browser = await chromium.launch( { executablePath: opts.chromium, headless: true, args: CHROMIUM_ARGS } );
+		browser = await chromium.launch( {
+			executablePath: opts.chromium, headless: true, args: CHROMIUM_ARGS, timeout: opts.timeout * 1000,
+		} );
 		const page = await browser.newPage( { viewport: { width: 64, height: 64 } } );
 		const pageErrors = [];
 		page.on( 'response', ( r ) => {
@@ -331,10 +334,18 @@ async function main() {
 
 			} );
 
-		const result = await page.evaluate( ( args ) => window.kilnRender( args ), {
-			url: '/bake/scene.glb', width: opts.width, height: opts.height,
-			material: opts.material, camera: opts.camera,
-		} );
+		let timer;
+		const result = await Promise.race( [
+			page.evaluate( ( args ) => window.kilnRender( args ), {
+				url: '/bake/scene.glb', width: opts.width, height: opts.height,
+				material: opts.material, camera: opts.camera,
+			} ),
+			new Promise( ( _, reject ) => {
+
+				timer = setTimeout( () => reject( new Error( `no image after ${ opts.timeout } s` ) ), opts.timeout * 1000 );
+
+			} ),
+		] ).finally( () => clearTimeout( timer ) );
 
 		// RGBA float, bottom row first → RGB float, top row first.
 		const { width, height } = opts;

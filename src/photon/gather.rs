@@ -19,7 +19,7 @@ use super::PhotonMaps;
 use crate::geometry::{Ray, SurfacePosition};
 use crate::material::{Lobe, Transport};
 use crate::math::{sampling, Frame, Rgb, Rng};
-use crate::scene::Scene;
+use crate::scene::{DirectSampling, Scene};
 use glam::Vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
@@ -30,13 +30,47 @@ use std::num::NonZeroUsize;
 /// is a nearest-neighbour query instead of a k-NN estimate.
 pub struct PrecomputedIrradiance {
     /// Normal and irradiance (W/m²) at each point; the tree's items index it.
-    points: Vec<(OctUnit, PackedRgb)>,
+    points: Vec<PrecomputedPoint>,
     tree: Option<ImmutableKdTree<f32, 3>>,
     /// Largest distance (m) at which a lookup accepts a point.
     max_radius: f32,
     /// Smallest cosine between a point's normal and the query normal.
     min_normal_cos: f32,
 }
+
+/// One point of [`PrecomputedIrradiance`].
+#[derive(Clone, Copy, Debug)]
+struct PrecomputedPoint {
+    normal: OctUnit,
+    /// All light arriving, in W/m².
+    all: PackedRgb,
+    /// The light that is not straight from a source (L (S|D)+ D), in W/m².
+    indirect: PackedRgb,
+}
+
+/// What a lookup of [`PrecomputedIrradiance`] returns.
+#[derive(Clone, Copy, Debug)]
+pub struct Irradiances {
+    /// All light arriving, in W/m².
+    pub all: Rgb,
+    /// The light that is not straight from a source, in W/m².
+    pub indirect: Rgb,
+}
+
+/// Gather rays shorter than this fraction of the estimate's max radius (0.5: two mean k-NN
+/// radii at the default four, [`EstimateSettings::adaptive`]) take the light straight from
+/// the sources at their hit by a shadow ray instead of from photons (Jensen's "short rays"):
+/// there the k-NN estimate blurs the lit floor in front of a block into its contact shadow,
+/// and a block's lowest texel rows, which see that floor at grazing range, came out bright.
+const SHORT_RAY_FRACTION: f32 = 0.5;
+
+/// One shadow ray, unbiased (its pieces are chosen in proportion to their analytic
+/// unshadowed irradiance), for the light at a short gather ray's hit.
+const SHORT_RAY_DIRECT: DirectSampling = DirectSampling {
+    shadow_rays: 1,
+    max_shadow_rays: 1,
+    target_error: 1.0,
+};
 
 /// Candidates a lookup examines for one with a matching normal.
 const LOOKUP_CANDIDATES: usize = 4;
@@ -46,11 +80,20 @@ impl PrecomputedIrradiance {
     /// parallel.
     pub fn compute(global: &PhotonMap, every: usize, settings: &EstimateSettings) -> Self {
         let sites: Vec<_> = global.photons().iter().step_by(every.max(1)).collect();
-        let points: Vec<(OctUnit, PackedRgb)> = sites
+        let points: Vec<PrecomputedPoint> = sites
             .par_iter()
             .map(|ph| {
-                let e = global.irradiance(ph.position(), ph.normal(), PhotonPaths::All, settings);
-                (OctUnit::pack(ph.normal()), PackedRgb::pack(e))
+                let [all, indirect] = global.irradiances(
+                    ph.position(),
+                    ph.normal(),
+                    [PhotonPaths::All, PhotonPaths::Indirect],
+                    settings,
+                );
+                PrecomputedPoint {
+                    normal: OctUnit::pack(ph.normal()),
+                    all: PackedRgb::pack(all),
+                    indirect: PackedRgb::pack(indirect),
+                }
             })
             .collect();
         let positions: Vec<[f32; 3]> = sites.iter().map(|ph| ph.point()).collect();
@@ -75,9 +118,9 @@ impl PrecomputedIrradiance {
         self.points.is_empty()
     }
 
-    /// Irradiance (W/m²) of the nearest point to `p` whose normal matches `n`, `None` when no
-    /// such point lies within the max radius.
-    pub fn lookup(&self, p: Vec3, n: Vec3) -> Option<Rgb> {
+    /// Irradiances of the nearest point to `p` whose normal matches `n`, `None` when no such
+    /// point lies within the max radius.
+    pub fn lookup(&self, p: Vec3, n: Vec3) -> Option<Irradiances> {
         let tree = self.tree.as_ref()?;
         let r2 = self.max_radius * self.max_radius;
         // k-NN then the radius cut: see `PhotonMap::irradiance`.
@@ -89,8 +132,11 @@ impl PrecomputedIrradiance {
             .into_iter()
             .filter(|f| f.distance <= r2)
             .map(|f| &self.points[f.item as usize])
-            .find(|(normal, _)| normal.unpack().dot(n) >= self.min_normal_cos)
-            .map(|(_, e)| e.unpack())
+            .find(|point| point.normal.unpack().dot(n) >= self.min_normal_cos)
+            .map(|point| Irradiances {
+                all: point.all.unpack(),
+                indirect: point.indirect.unpack(),
+            })
     }
 }
 
@@ -115,15 +161,20 @@ impl PhotonMaps {
         ));
     }
 
-    /// Total irradiance (W/m²) arriving at a diffuse point `p` on the side of `n`: the
-    /// precomputed value when there is one, else a k-NN estimate from the global map.
-    fn irradiance_at(&self, p: Vec3, n: Vec3) -> Rgb {
+    /// Total and indirect irradiance arriving at a diffuse point `p` on the side of `n`: the
+    /// precomputed values when there are some, else k-NN estimates from the global map.
+    fn irradiance_at(&self, p: Vec3, n: Vec3) -> Irradiances {
         self.irradiance
             .as_ref()
             .and_then(|pre| pre.lookup(p, n))
             .unwrap_or_else(|| {
-                self.global
-                    .irradiance(p, n, PhotonPaths::All, &self.global_estimate)
+                let [all, indirect] = self.global.irradiances(
+                    p,
+                    n,
+                    [PhotonPaths::All, PhotonPaths::Indirect],
+                    &self.global_estimate,
+                );
+                Irradiances { all, indirect }
             })
     }
 
@@ -183,8 +234,21 @@ impl PhotonMaps {
             let surface = scene.surface_material(&hit);
             let diffuse = surface.diffuse_weight();
             if diffuse > 0.0 && (front || scene.materials[hit.material as usize].double_sided) {
-                let n_side = if front { ng } else { -ng };
-                let e = self.irradiance_at(hit.position.p, n_side);
+                let side = if front { 1.0 } else { -1.0 };
+                let (n_side, ns_side) = (ng * side, hit.shading_normal * side);
+                let photons = self.irradiance_at(hit.position.p, n_side);
+                let e = if hit.t < SHORT_RAY_FRACTION * self.global_estimate.max_radius {
+                    photons.indirect
+                        + scene.direct_irradiance(
+                            &hit.position,
+                            n_side,
+                            ns_side,
+                            &SHORT_RAY_DIRECT,
+                            rng,
+                        )
+                } else {
+                    photons.all
+                };
                 radiance += throughput * surface.diffuse_albedo() * e * FRAC_1_PI;
             }
             // The specular lobes, chosen in proportion to their weights, carry the rest.

@@ -158,11 +158,23 @@ impl PhotonMap {
         paths: PhotonPaths,
         settings: &EstimateSettings,
     ) -> Rgb {
+        self.irradiances(p, n, [paths], settings)[0]
+    }
+
+    /// [`PhotonMap::irradiance`] for several path sets at once, from one neighbour search.
+    pub fn irradiances<const N: usize>(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        paths: [PhotonPaths; N],
+        settings: &EstimateSettings,
+    ) -> [Rgb; N] {
+        let mut sums = [Rgb::BLACK; N];
         let Some(tree) = &self.tree else {
-            return Rgb::BLACK;
+            return sums;
         };
         let Some(k) = NonZeroUsize::new(settings.k) else {
-            return Rgb::BLACK;
+            return sums;
         };
         let max_r2 = settings.max_radius * settings.max_radius;
         // The k nearest, then cut to the max radius: a k-NN search prunes by its k-th
@@ -178,19 +190,20 @@ impl PhotonMap {
             max_r2
         };
         if r2.is_nan() || r2 <= 0.0 {
-            return Rgb::BLACK;
+            return sums;
         }
-        let mut sum = Rgb::BLACK;
         for f in &found {
             let photon = &self.photons[f.item as usize];
-            if !paths.accepts(photon.flags())
-                || photon.normal().dot(n) < settings.min_normal_cos
-                || photon.incident().dot(n) <= 0.0
-            {
+            if photon.normal().dot(n) < settings.min_normal_cos || photon.incident().dot(n) <= 0.0 {
                 continue;
             }
-            sum += photon.flux() * settings.kernel.weight(f.distance, r2);
+            let flux = photon.flux() * settings.kernel.weight(f.distance, r2);
+            for (sum, paths) in sums.iter_mut().zip(paths) {
+                if paths.accepts(photon.flags()) {
+                    *sum += flux;
+                }
+            }
         }
-        sum / (settings.kernel.normalisation() * PI * r2)
+        sums.map(|sum| sum / (settings.kernel.normalisation() * PI * r2))
     }
 }

@@ -8,6 +8,11 @@ pub enum Error {
     /// The input scene (or another file the user named) cannot be used.
     #[error("{}: {message}", file.display())]
     Input { file: PathBuf, message: String },
+    /// A command-line setting is out of its range, or would overwrite what kiln did not
+    /// write: `flag` is the flag as the CLI spells it (`--patch-size`), `message` says what
+    /// it must be and what it got.
+    #[error("{flag} {message}")]
+    Setting { flag: &'static str, message: String },
     /// Writing an output file failed.
     #[error("{}: cannot write: {message}", path.display())]
     Output { path: PathBuf, message: String },
@@ -28,10 +33,18 @@ impl Error {
         }
     }
 
-    /// The process exit code for this error: 2 for bad input, 1 for anything else.
+    pub fn setting(flag: &'static str, message: impl Into<String>) -> Error {
+        Error::Setting {
+            flag,
+            message: message.into(),
+        }
+    }
+
+    /// The process exit code for this error: 2 for bad input or a bad setting, 1 for anything
+    /// else.
     pub fn exit_code(&self) -> i32 {
         match self {
-            Error::Input { .. } => 2,
+            Error::Input { .. } | Error::Setting { .. } => 2,
             Error::Output { .. } => 1,
         }
     }

@@ -16,8 +16,8 @@ use std::process::ExitCode;
     about = "Light-map baker and renderer for glTF scenes"
 )]
 struct Cli {
-    /// Worker threads (default: all cores).
-    #[arg(long, global = true)]
+    /// Worker threads, 1 to 4 × the cores (at least 64) [default: all cores].
+    #[arg(long, global = true, allow_negative_numbers = true)]
     threads: Option<usize>,
     /// No progress bars or summaries, only errors.
     #[arg(long, short, global = true)]
@@ -67,12 +67,14 @@ struct RenderArgs {
     /// scene has none).
     #[arg(long, default_value = "0")]
     camera: CameraChoice,
-    #[arg(long, default_value_t = 512)]
+    /// Image width in pixels, 1 to 16384 (width × height at most 8192²).
+    #[arg(long, default_value_t = 512, allow_negative_numbers = true)]
     width: u32,
-    #[arg(long, default_value_t = 512)]
+    /// Image height in pixels, 1 to 16384.
+    #[arg(long, default_value_t = 512, allow_negative_numbers = true)]
     height: u32,
-    /// Samples per pixel.
-    #[arg(long, default_value_t = 16)]
+    /// Samples per pixel, 1 to 65536.
+    #[arg(long, default_value_t = 16, allow_negative_numbers = true)]
     spp: u32,
     /// Output image; the linear .exr and the tone-mapped .png are both written
     /// [default: baked/<scene name>/render.png].
@@ -81,14 +83,14 @@ struct RenderArgs {
     /// Where indirect diffuse light comes from.
     #[arg(long, value_enum, default_value_t = RenderIndirect::Lightmap)]
     indirect: RenderIndirect,
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     seed: u64,
-    /// Photons for --indirect gather.
-    #[arg(long, default_value_t = 500_000)]
+    /// Photons for --indirect gather (1e6 notation accepted), at most what fits half the RAM.
+    #[arg(long, default_value_t = 500_000, value_parser = parse_count, allow_negative_numbers = true)]
     photons: u64,
     /// PNG exposure in stops over the automatic one (log-average luminance to middle grey);
     /// the EXR is unaffected.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f32,
 }
 
@@ -100,33 +102,37 @@ struct BakeArgs {
     /// glTF scene (.gltf or .glb).
     #[arg(default_value = DEFAULT_SCENE)]
     scene: PathBuf,
-    /// Output folder [default: baked/<scene name>/].
+    /// Output folder [default: baked/<scene name>/]. It replaces only an empty folder or an
+    /// earlier bake (a folder with kiln's report.json), unless --force.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace --out even when it is a file or a folder that kiln did not write.
+    #[arg(long)]
+    force: bool,
     /// Global-illumination method.
     #[arg(long, value_enum, default_value_t = Method::Photon)]
     method: Method,
-    /// Photons to emit [default: from --quality].
-    #[arg(long)]
+    /// Photons to emit (1e6 notation accepted) [default: from --quality].
+    #[arg(long, value_parser = parse_count, allow_negative_numbers = true)]
     photons: Option<u64>,
     /// Light-map texel density in texels per metre [default: 300, lowered for scenes whose
     /// surface would exceed the quality's texel budget: 1 M preview, 4 M default, 16 M production].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     texels_per_unit: Option<f32>,
-    /// Largest atlas page in texels; more pages are used beyond it.
-    #[arg(long, default_value_t = 4096)]
+    /// Largest atlas page in texels, 64 to 16384; more pages are used beyond it.
+    #[arg(long, default_value_t = 4096, allow_negative_numbers = true)]
     max_atlas: u32,
     /// Random seed: the same seed gives bit-identical output whatever --threads is.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     seed: u64,
     /// Effort preset (photons, gather rays, shadow samples, texel samples).
     #[arg(long, value_enum, default_value_t = Quality::Default)]
     quality: Quality,
-    /// Radiosity patch size in metres.
-    #[arg(long, default_value_t = 0.05)]
+    /// Radiosity patch size in metres (> 0; at most 2^20 patches in the scene).
+    #[arg(long, default_value_t = 0.05, allow_negative_numbers = true)]
     patch_size: f32,
-    /// Radiosity hemicube resolution (cells per side of the top face).
-    #[arg(long, default_value_t = 128)]
+    /// Radiosity hemicube resolution (cells per side of the top face), even, 2 to 2048.
+    #[arg(long, default_value_t = 128, allow_negative_numbers = true)]
     hemicube: usize,
     /// Radiosity form factors: the lecture's hemicube, or ray-cast point-to-polygon.
     #[arg(long, value_enum, default_value_t = FormFactorMethod::Hemicube)]
@@ -136,8 +142,8 @@ struct BakeArgs {
     #[arg(long, value_enum, default_value_t = Solver::Shooting)]
     solver: Solver,
     /// Radiosity stopping residual: unshot power over the initial (shooting), or the relative
-    /// change per sweep (Jacobi, Gauss-Seidel).
-    #[arg(long, default_value_t = 1e-3)]
+    /// change per sweep (Jacobi, Gauss-Seidel); in (0, 1).
+    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
     tolerance: f32,
     /// Add progressive shooting's ambient term (the light not yet shot, spread evenly) to the
     /// radiosity indirect map: a preview of a solve stopped early by a loose --tolerance.
@@ -148,8 +154,34 @@ struct BakeArgs {
     indirect: PhotonIndirect,
 }
 
+/// A count such as `--photons`: an integer, or a whole number in scientific notation (`1e6`).
+fn parse_count(text: &str) -> Result<u64, String> {
+    if let Ok(n) = text.parse::<u64>() {
+        return Ok(n);
+    }
+    match text.parse::<f64>() {
+        Ok(x) if x >= 0.0 && x.fract() == 0.0 && x <= u64::MAX as f64 => Ok(x as u64),
+        _ => Err("not a whole number ≥ 0".to_string()),
+    }
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e)
+            if !e.use_stderr()
+                || e.kind() == clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand =>
+        {
+            e.exit()
+        }
+        Err(e) => {
+            // clap's message on one line (its tips and usage follow on others).
+            let text = e.render().to_string();
+            let first = text.lines().next().unwrap_or("error: bad arguments");
+            eprintln!("kiln: {first} (kiln --help lists the flags)");
+            return ExitCode::from(2);
+        }
+    };
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -163,9 +195,10 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: Cli) -> anyhow::Result<()> {
+    pipeline::validate_threads(cli.threads)?;
     if let Some(n) = cli.threads {
         rayon::ThreadPoolBuilder::new()
-            .num_threads(n.max(1))
+            .num_threads(n)
             .build_global()?;
     }
     match cli.command {
@@ -194,8 +227,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 solver: args.solver,
                 tolerance: args.tolerance,
                 ambient: args.ambient,
+                force: args.force,
                 ..BakeOptions::new(args.scene)
             };
+            opts.validate()?;
             let mut progress = Progress::new(cli.quiet);
             let baked = pipeline::run_bake(&opts, &mut progress)?;
             if !cli.quiet {
@@ -221,6 +256,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 photons: args.photons,
                 exposure_stops: args.exposure,
             };
+            opts.validate()?;
             let mut progress = Progress::new(cli.quiet);
             for path in pipeline::run_render(&opts, &mut progress)? {
                 if !cli.quiet {

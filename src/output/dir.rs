@@ -115,6 +115,44 @@ impl Drop for OutputDir {
     }
 }
 
+/// What lies at the path an output folder is to replace.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Occupant {
+    /// Nothing, or an empty folder: nothing to lose.
+    Nothing,
+    /// A folder that kiln baked: its `report.json` has kiln's `scene` and `atlas` fields.
+    KilnBake,
+    /// A folder with other content.
+    ForeignFolder,
+    /// A file (or a link, or anything else that is not a folder).
+    File,
+}
+
+/// What [`OutputDir::commit`] would replace at `path`, so that a caller can refuse to replace
+/// what kiln did not write.
+pub fn occupant(path: &Path) -> std::io::Result<Occupant> {
+    let meta = match fs::symlink_metadata(path) {
+        Ok(meta) => meta,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Occupant::Nothing),
+        Err(e) => return Err(e),
+    };
+    if !meta.is_dir() {
+        return Ok(Occupant::File);
+    }
+    if fs::read_dir(path)?.next().is_none() {
+        return Ok(Occupant::Nothing);
+    }
+    let is_bake = fs::read_to_string(path.join("report.json"))
+        .ok()
+        .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
+        .is_some_and(|report| report["scene"].is_string() && report["atlas"].is_object());
+    Ok(if is_bake {
+        Occupant::KilnBake
+    } else {
+        Occupant::ForeignFolder
+    })
+}
+
 /// Removes a folder tree or a file at `path`; a missing path is fine.
 fn remove_any(path: &Path) -> std::io::Result<()> {
     match fs::symlink_metadata(path) {

@@ -7,6 +7,7 @@ mod compare;
 mod estimators;
 mod progress;
 mod render;
+mod settings;
 mod unwrap;
 
 pub use baked::load_lightmap;
@@ -14,6 +15,9 @@ pub use compare::run_compare;
 pub use estimators::{sample_position, PhotonEstimator, PhotonIndirect, RadiosityEstimator};
 pub use progress::{peak_memory_mib, Progress, Stage, StageTiming};
 pub use render::{compare_images, run_render, CameraChoice, RenderIndirect, RenderOptions};
+pub use settings::{
+    max_photons, max_threads, memory_limit_bytes, validate_for_scene, validate_threads,
+};
 pub use unwrap::{unwrap, SceneAtlas};
 
 use crate::error::{Error, Result};
@@ -133,6 +137,8 @@ pub struct BakeOptions {
     /// Add shooting's ambient term (the light still unshot) to the radiosity indirect map,
     /// for a preview of a solve stopped early by a loose tolerance.
     pub ambient: bool,
+    /// Replace whatever lies at the output folder, also what kiln did not write.
+    pub force: bool,
 }
 
 impl BakeOptions {
@@ -155,7 +161,15 @@ impl BakeOptions {
             solver: radiosity.solver,
             tolerance: radiosity.tolerance,
             ambient: radiosity.ambient,
+            force: false,
         }
+    }
+
+    /// The output folder: `out`, or `baked/<scene name>/`.
+    pub fn out_dir(&self) -> PathBuf {
+        self.out
+            .clone()
+            .unwrap_or_else(|| default_out_dir(&self.scene))
     }
 }
 
@@ -187,25 +201,26 @@ pub struct Baked {
     pub report: serde_json::Value,
 }
 
-/// Runs `kiln bake`.
+/// Runs `kiln bake`: checks the settings ([`BakeOptions::validate`], and
+/// [`validate_for_scene`] once the scene is loaded) before anything is written.
 pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
+    opts.validate()?;
     let q = opts.quality.settings();
-    let out = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| default_out_dir(&opts.scene));
+    let out = opts.out_dir();
 
     let stage = progress.stage("load", 0);
     let scene = crate::scene::load(&opts.scene)?;
-    progress.finish(stage);
-    for w in &scene.warnings {
-        progress.note(&format!("warning: {}: {w}", opts.scene.display()));
-    }
     if scene.lights.is_empty() {
         return Err(Error::input(
             &opts.scene,
             "the scene has no light (no punctual light, no emissive material): nothing to bake",
         ));
+    }
+    // Before the stage's line, so that a bad setting prints one line.
+    validate_for_scene(opts, &scene)?;
+    progress.finish(stage);
+    for w in &scene.warnings {
+        progress.note(&format!("warning: {}: {w}", opts.scene.display()));
     }
     let dir = OutputDir::create(&out).map_err(|e| Error::output(&out, e))?;
 

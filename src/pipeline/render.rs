@@ -118,12 +118,17 @@ impl IndirectIrradiance for GatheredIndirect<'_> {
 }
 
 /// Runs `kiln render`; returns the paths written.
+///
+/// Checks the settings first ([`RenderOptions::validate`]): a `--lightmaps` folder without a
+/// bake is refused, never baked into; only the default folder `baked/<scene>/` is baked into
+/// when it holds no bake.
 pub fn run_render(opts: &RenderOptions, progress: &mut Progress) -> Result<Vec<PathBuf>> {
+    opts.validate()?;
     let baked = opts
         .lightmaps
         .clone()
         .unwrap_or_else(|| default_out_dir(&opts.scene));
-    if opts.indirect == RenderIndirect::Lightmap && !baked.join("report.json").exists() {
+    if opts.indirect == RenderIndirect::Lightmap && !super::settings::holds_bake(&baked) {
         progress.note(&format!(
             "no light maps in {}: baking them first",
             baked.display()

@@ -113,6 +113,23 @@ pub fn sub_triangle_index(i: u32, j: u32, downward: bool, n: u32) -> u32 {
     }
 }
 
+/// The parts `n` that each edge of scene triangle `id` is cut into (n² patches per side), or
+/// `None` when the triangle is no patch: specular without emission, or degenerate.
+fn subdivision(scene: &Scene, id: u32, patch_size: f32) -> Option<u32> {
+    let tri = &scene.triangles[id as usize];
+    let centre = scene.surface_at(id, 1.0 / 3.0, 1.0 / 3.0, 0.0);
+    let material = scene.triangle_material(id);
+    let surface = scene.surface_material(&centre);
+    if (surface.diffuse_weight() <= 0.0 && !material.is_emissive()) || tri.area() <= 0.0 {
+        return None;
+    }
+    let longest = [tri.v1 - tri.v0, tri.v2 - tri.v1, tri.v0 - tri.v2]
+        .iter()
+        .map(|e| e.length())
+        .fold(0.0f32, f32::max);
+    Some(((longest / patch_size).ceil() as u32).clamp(1, 1024))
+}
+
 impl PatchSet {
     /// Subdivides the diffuse and emissive triangles of `scene` into patches of about
     /// `patch_size` metres (edge length).
@@ -126,19 +143,12 @@ impl PatchSet {
         let mut specular_triangles = Vec::new();
         for (id, tri) in scene.triangles.iter().enumerate() {
             let id = id as u32;
-            let centre = scene.surface_at(id, 1.0 / 3.0, 1.0 / 3.0, 0.0);
-            let material = scene.triangle_material(id);
-            let surface = scene.surface_material(&centre);
-            if (surface.diffuse_weight() <= 0.0 && !material.is_emissive()) || tri.area() <= 0.0 {
+            let Some(n) = subdivision(scene, id, patch_size) else {
                 specular_triangles.push(id);
                 triangles.push(None);
                 continue;
-            }
-            let longest = [tri.v1 - tri.v0, tri.v2 - tri.v1, tri.v0 - tri.v2]
-                .iter()
-                .map(|e| e.length())
-                .fold(0.0f32, f32::max);
-            let n = ((longest / patch_size).ceil() as u32).clamp(1, 1024);
+            };
+            let material = scene.triangle_material(id);
             let sides: &[Side] = if material.double_sided {
                 &[Side::Front, Side::Back]
             } else {
@@ -160,6 +170,26 @@ impl PatchSet {
             triangles,
             specular_triangles,
         }
+    }
+
+    /// How many patches [`PatchSet::build`] makes of `scene` at `patch_size` metres, without
+    /// making them: for checking a patch size before the radiosity stage.
+    ///
+    /// # Panics
+    /// When `patch_size` is not positive.
+    pub fn count(scene: &Scene, patch_size: f32) -> u64 {
+        assert!(patch_size > 0.0, "patch_size must be positive");
+        (0..scene.triangles.len() as u32)
+            .filter_map(|id| {
+                let n = subdivision(scene, id, patch_size)? as u64;
+                let sides = if scene.triangle_material(id).double_sided {
+                    2
+                } else {
+                    1
+                };
+                Some(sides * n * n)
+            })
+            .sum()
     }
 
     /// Index of the front-face patch that contains barycentrics (b1, b2) of scene triangle

@@ -175,10 +175,16 @@ fn main() -> ExitCode {
             e.exit()
         }
         Err(e) => {
-            // clap's message on one line (its tips and usage follow on others).
+            // clap's message and its hints (possible values, tips) on one line, without the
+            // usage that follows them.
             let text = e.render().to_string();
-            let first = text.lines().next().unwrap_or("error: bad arguments");
-            eprintln!("kiln: {first} (kiln --help lists the flags)");
+            let message: Vec<&str> = text
+                .lines()
+                .map(str::trim)
+                .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+                .filter(|l| !l.is_empty())
+                .collect();
+            eprintln!("kiln: {} (kiln --help lists the flags)", message.join("; "));
             return ExitCode::from(2);
         }
     };

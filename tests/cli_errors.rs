@@ -118,6 +118,8 @@ fn cases() -> Vec<Case> {
         case(bake("--patch-size -1"), "--patch-size"),
         case(bake("--patch-size NaN"), "--patch-size"),
         case(bake("--patch-size inf"), "--patch-size"),
+        case(bake("--patch-size abc"), "--patch-size"),
+        case(bake("--method bogus"), "--method"),
         case(bake("--method radiosity --patch-size 1e-6"), "--patch-size"),
         case(bake("--method both --patch-size 0.0005"), "--patch-size"),
         case(

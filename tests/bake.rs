@@ -105,6 +105,9 @@ fn square_emitter_over_black_floor() {
          0.75227)"
     );
     assert!(probed > 500);
+    // No shadow-ray noise at all: the two independent half-bakes agree bit for bit.
+    let quality = &b.report["photon"]["map_quality"];
+    assert_eq!(quality["noise_p95"], 0.0, "map quality {quality}");
 }
 
 /// One furnace texel: its first sample's position, whether it lies on a junction (a sample

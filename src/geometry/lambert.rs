@@ -16,9 +16,9 @@ pub const MAX_CLIPPED: usize = 9;
 /// that edge. The part of the polygon below the plane of `n` is clipped away first.
 ///
 /// # Panics
-/// In debug builds, if `polygon` has more than 7 vertices.
+/// As [`clip_polygon`].
 pub fn point_to_polygon(p: DVec3, n: DVec3, polygon: &[DVec3]) -> f64 {
-    point_to_clipped_polygon(p, n, &[n], polygon)
+    clip_polygon(p, &[n], polygon).map_or(0.0, |c| relative_form_factor(n, c.vertices()))
 }
 
 /// A polygon relative to a receiving point, clipped to the half-spaces above some planes
@@ -94,16 +94,4 @@ pub fn relative_form_factor(n: DVec3, vertices: &[DVec3]) -> f64 {
         sum += theta * cross.dot(n) / len;
     }
     (sum / (2.0 * PI)).abs()
-}
-
-/// Like [`point_to_polygon`], with the polygon first clipped to the half-spaces
-/// `(x − p)·c ≥ 0` of every unit normal `c` in `clip` (a receiver's shading and geometric
-/// normals, so that light from below either plane is not counted), and the cosine taken
-/// against `n`. With `n` among the clip normals the result is (1/π)∫ max(0, n·ω) dω over the
-/// directions ω towards the polygon that lie above every clip plane.
-///
-/// # Panics
-/// As [`clip_polygon`].
-pub fn point_to_clipped_polygon(p: DVec3, n: DVec3, clip: &[DVec3], polygon: &[DVec3]) -> f64 {
-    clip_polygon(p, clip, polygon).map_or(0.0, |c| relative_form_factor(n, c.vertices()))
 }

@@ -62,7 +62,7 @@ const MIN_ROUNDS: u32 = 2;
 
 /// Visible fractions below this are held to the error target at this fraction instead, so
 /// that deep penumbrae, whose light is small anyway, do not take every ray.
-pub const PENUMBRA_FLOOR: f32 = 0.1;
+const PENUMBRA_FLOOR: f32 = 0.1;
 
 /// One piece of a clipped emitter as seen from the receiver: a triangle above the horizon.
 #[derive(Clone, Copy, Debug)]

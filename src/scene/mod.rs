@@ -15,7 +15,7 @@ pub mod fixtures;
 mod load;
 mod summary;
 
-pub use direct::{AreaLightSampler, DirectSampling, PENUMBRA_FLOOR};
+pub use direct::{AreaLightSampler, DirectSampling};
 pub use load::{load, srgb_to_linear, LoadStats};
 pub use summary::{LightSummary, MaterialKinds, SceneSummary};
 

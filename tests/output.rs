@@ -883,6 +883,10 @@ fn lightmapped_glb_gives_each_page_its_own_texture() {
             texture,
             "one texture per page"
         );
+        assert_eq!(
+            json["textures"][texture]["extras"]["kiln"]["page"],
+            entry.page
+        );
         // The texture decodes to its own page: texel (3, 5) holds E = 35 · (page + 1).
         let png = &images[json["textures"][texture]["source"].as_u64().unwrap() as usize];
         let e = 35.0 * (entry.page + 1) as f32;

@@ -64,7 +64,9 @@ impl Rewrite<'_> {
                     "name": name,
                     "sampler": sampler,
                     "source": image,
-                    "extras": { "kiln": { "transfer": "sRGB", "irradianceScale": scale } },
+                    "extras": {
+                        "kiln": { "transfer": "sRGB", "irradianceScale": scale, "page": page },
+                    },
                 }),
             );
             self.lightmap_textures.push(texture);

@@ -55,8 +55,9 @@
 //! texture as sRGB (three.js: `colorSpace = SRGBColorSpace`) and multiplies by the intensity
 //! gets E in W/m² back, which is three.js's `lightMap` convention (outgoing radiance =
 //! albedo · E / π). The 0.1 % brightest texels clip. The texture's `extras.kiln` repeats the
-//! encoding: `{"transfer": "sRGB", "irradianceScale": k}`. Page p's image and texture are
-//! named "kiln light map, page p" ("kiln light map" for page 0). Their one sampler is bilinear
+//! encoding and names the page: `{"transfer": "sRGB", "irradianceScale": k, "page": p}` (the
+//! viewer finds page p's EXR light maps by it). Page p's image and texture are named
+//! "kiln light map, page p" ("kiln light map" for page 0). Their one sampler is bilinear
 //! without mipmaps (mip levels would mix neighbouring charts) and clamps to the edge.
 //!
 //! Not supported: Draco- or meshopt-compressed sources (refused: decompress first); extensions

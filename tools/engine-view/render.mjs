@@ -17,17 +17,12 @@ import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 import { deflateSync } from 'node:zlib';
 import { chromium } from 'playwright-core';
+import { CHROMIUM_ARGS } from './chromium.mjs';
 
 const HERE = path.dirname( fileURLToPath( import.meta.url ) );
+// The MOZ_lightmap plugin is the viewer's (viewer/moz-lightmap.js), the one module users import.
+const PLUGIN = path.resolve( HERE, '../../viewer/moz-lightmap.js' );
 const THREE_DIR = path.dirname( path.dirname( createRequire( import.meta.url ).resolve( 'three' ) ) );
-
-const CHROMIUM_ARGS = [
-	'--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-	// Without these Chromium's start-up connections fail on a closed network.
-	'--disable-background-networking', '--disable-component-update', '--disable-sync',
-	// WebGL2 from SwiftShader (software); Chromium ≥ 137 wants the "unsafe" flag for it.
-	'--use-angle=swiftshader', '--enable-unsafe-swiftshader',
-];
 
 const USAGE = `usage: node render.mjs BAKE_DIR --out OUT.png [--width 512] [--height 512]
        [--material lambert|standard] [--raw OUT.json] [--camera 0]
@@ -134,9 +129,13 @@ async function serve( bakeDir ) {
 			res.end( PAGE );
 			return;
 
-		} else if ( urlPath === '/page.js' || urlPath === '/moz-lightmap.js' ) {
+		} else if ( urlPath === '/page.js' ) {
 
-			file = path.join( HERE, urlPath.slice( 1 ) );
+			file = path.join( HERE, 'page.js' );
+
+		} else if ( urlPath === '/moz-lightmap.js' ) {
+
+			file = PLUGIN;
 
 		} else if ( urlPath.startsWith( '/three/' ) ) {
 

@@ -11,3 +11,4 @@ pub mod pipeline;
 pub mod radiosity;
 pub mod render;
 pub mod scene;
+pub mod view;

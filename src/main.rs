@@ -6,7 +6,7 @@ use kiln::pipeline::{
     RenderOptions,
 };
 use kiln::radiosity::{FormFactorMethod, Solver};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -52,6 +52,14 @@ enum Command {
         /// Difference image [default: <a>-vs-<b>.png beside a].
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+    /// Serve the web viewer (three.js) and a bake on 127.0.0.1 and print its URL; Ctrl-C stops.
+    View {
+        /// A baked folder [default: baked/cornell-box, where `kiln bake` writes by default].
+        dir: Option<PathBuf>,
+        /// TCP port on 127.0.0.1; 0 takes any free port.
+        #[arg(long, default_value_t = 8321)]
+        port: u16,
     },
 }
 
@@ -293,6 +301,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 stats.compared_texels,
                 out.display()
             );
+        }
+        Command::View { dir, port } => {
+            let dir = dir.unwrap_or_else(|| pipeline::default_out_dir(Path::new(DEFAULT_SCENE)));
+            let site = kiln::view::Site::new(Path::new(kiln::view::VIEWER_DIR), &dir)?;
+            let server = kiln::view::Server::bind(site, port)?;
+            println!("kiln view: {} shows {}", server.url(), dir.display());
+            server.run()
         }
     }
     Ok(())

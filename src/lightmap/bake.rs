@@ -7,9 +7,11 @@
 //! cache in texel space (Ward et al. 1988, with Tabellion and Lamorlette's weights):
 //!
 //! 1. seed records on a grid of every `cache_spacing`-th texel;
-//! 2. every texel that no seed covers validly gets a record of its own, so records
-//!    concentrate where the indirect light changes fast — near contacts and corners, where the
-//!    gather rays' harmonic mean distance is short;
+//! 2. texels that no record covers validly get records of their own, on grids of half the
+//!    spacing, then a quarter, down to every texel, each level seeing the records of the
+//!    coarser ones; so records concentrate where the indirect light changes fast — near
+//!    contacts and corners, where the gather rays' harmonic mean distance is short — and a
+//!    chart smaller than the seed grid gets a record or two rather than one per texel;
 //! 3. every texel interpolates the valid records around it (weight 1 − ε/a with Ward's error
 //!    ε = |p − pᵢ|/Rᵢ + √(1 − n·nᵢ)), which also averages away much of the gather noise.
 //!
@@ -156,12 +158,20 @@ struct Record {
     r: f32,
 }
 
+/// The smallest validity radius of an irradiance-cache record, in seed spacings over the
+/// accuracy a: the record is then valid out to 0.75 seed spacings on a flat surface, beyond
+/// the s/√2 ≈ 0.707 s that separate any texel from its nearest seed.
+const MIN_REACH: f32 = 0.75;
+
 /// Number of independent half-bakes a texel's value is the mean of.
 const HALVES: u64 = 2;
 
 /// Fills every covered texel of `layout` from `estimator`, as the mean of two half-bakes (see
 /// the module notes: `estimator` should carry half the rays wanted in all). `progress` is
 /// called with the number of texels finished since the last call (each covered texel once).
+///
+/// Working memory is per covered texel (a city's atlas can be mostly empty), except for one
+/// 4-byte index per atlas texel in the irradiance cache.
 pub fn bake(
     layout: &TexelLayout,
     estimator: &dyn IrradianceEstimator,
@@ -170,6 +180,7 @@ pub fn bake(
 ) -> (Lightmap, BakeStats) {
     let n = layout.texel_count();
     let covered: Vec<bool> = (0..n).map(|i| layout.is_covered(i)).collect();
+    let texels: Vec<usize> = (0..n).filter(|&i| covered[i]).collect();
     let stream = |texel: usize, half: u64, k: u64| {
         Rng::new(
             settings.seed,
@@ -180,10 +191,10 @@ pub fn bake(
 
     let cached = estimator.cache_smooth();
     // Direct and sharp indirect light at every sample, and the smooth part where it is cheap,
-    // for each half.
-    let per_texel: Vec<[[Rgb; 3]; HALVES as usize]> = (0..n)
-        .into_par_iter()
-        .map(|i| {
+    // for each half; one entry per covered texel.
+    let per_texel: Vec<[[Rgb; 3]; HALVES as usize]> = texels
+        .par_iter()
+        .map(|&i| {
             let mut sum = [[Rgb::BLACK; 3]; HALVES as usize];
             for (half, sum) in sum.iter_mut().enumerate() {
                 for (k, s) in layout.texel_samples(i).iter().enumerate() {
@@ -195,7 +206,7 @@ pub fn bake(
                     }
                 }
             }
-            if covered[i] && !cached {
+            if !cached {
                 progress(1);
             }
             sum
@@ -205,7 +216,7 @@ pub fn bake(
     let smooth: [Vec<Rgb>; HALVES as usize] = std::array::from_fn(|half| {
         if cached {
             let (smooth, records) =
-                irradiance_cache(layout, estimator, settings, half as u64, &covered, progress);
+                irradiance_cache(layout, estimator, settings, half as u64, &texels, progress);
             cache_records += records;
             smooth
         } else {
@@ -213,30 +224,29 @@ pub fn bake(
         }
     });
 
-    let half_total = |i: usize, h: usize| per_texel[i][h][0] + per_texel[i][h][1] + smooth[h][i];
-    let mean = |f: &dyn Fn(usize) -> Rgb| f(0) * 0.5 + f(1) * 0.5;
-    let lightmap = Lightmap {
+    // Covered texel j (atlas texel texels[j]): the halves' direct and indirect light.
+    let direct = |j: usize, h: usize| per_texel[j][h][0];
+    let indirect = |j: usize, h: usize| per_texel[j][h][1] + smooth[h][j];
+    let mut lightmap = Lightmap {
         width: layout.width,
         height: layout.height,
         pages: layout.pages,
-        direct: (0..n).map(|i| mean(&|h| per_texel[i][h][0])).collect(),
-        indirect: (0..n)
-            .map(|i| mean(&|h| per_texel[i][h][1] + smooth[h][i]))
-            .collect(),
-        noise: (0..n)
-            .map(|i| {
-                let (a, b) = (half_total(i, 0).luminance(), half_total(i, 1).luminance());
-                if a + b > 0.0 {
-                    (a - b).abs() / (a + b)
-                } else {
-                    0.0
-                }
-            })
-            .collect(),
+        direct: vec![Rgb::BLACK; n],
+        indirect: vec![Rgb::BLACK; n],
+        noise: vec![0.0; n],
         covered,
     };
+    for (j, &i) in texels.iter().enumerate() {
+        lightmap.direct[i] = direct(j, 0) * 0.5 + direct(j, 1) * 0.5;
+        lightmap.indirect[i] = indirect(j, 0) * 0.5 + indirect(j, 1) * 0.5;
+        let half_total = |h: usize| per_texel[j][h][0] + per_texel[j][h][1] + smooth[h][j];
+        let (a, b) = (half_total(0).luminance(), half_total(1).luminance());
+        if a + b > 0.0 {
+            lightmap.noise[i] = (a - b).abs() / (a + b);
+        }
+    }
     let stats = BakeStats {
-        covered_texels: lightmap.covered.iter().filter(|&&c| c).count(),
+        covered_texels: texels.len(),
         samples: layout.samples.len(),
         cache_records,
     };
@@ -251,14 +261,15 @@ fn representative(samples: &[TexelSample]) -> &TexelSample {
         .expect("covered texel has samples")
 }
 
-/// Smooth indirect irradiance at every texel through the texel-space irradiance cache;
-/// returns it with the number of records computed.
+/// Smooth indirect irradiance at every covered texel (`texels`, atlas indices) through the
+/// texel-space irradiance cache, in the order of `texels`; returns it with the number of
+/// records computed.
 fn irradiance_cache(
     layout: &TexelLayout,
     estimator: &dyn IrradianceEstimator,
     settings: &BakeSettings,
     half: u64,
-    covered: &[bool],
+    texels: &[usize],
     progress: &(dyn Fn(u64) + Sync),
 ) -> (Vec<Rgb>, usize) {
     let (w, h) = (layout.width as usize, layout.height as usize);
@@ -272,10 +283,14 @@ fn irradiance_cache(
             (i as u64) << 9 | half << 8 | 0xff,
         );
         let est = estimator.smooth_indirect(sample, &mut rng);
-        // Clamp the validity radius: never below the record spacing's footprint (records at
-        // every texel would be no cache), never above the seed grid's reach.
+        // Clamp the validity radius: never so small that a record fails to cover the texels
+        // nearest to it on the seed grid (up to s/√2 texels away: a record at every texel
+        // would be no cache, and a coarse map, such as a city's at a metre a texel, sees
+        // walls closer than a texel everywhere), never above the seed grid's reach.
         let foot = layout.footprints[i].max(1e-6);
-        let r = est.validity.clamp(1.5 * foot, 4.0 * s as f32 * foot / a);
+        let r = est
+            .validity
+            .clamp(MIN_REACH * s as f32 * foot / a, 4.0 * s as f32 * foot / a);
         Record {
             p: sample.position,
             n: sample.normal,
@@ -288,13 +303,13 @@ fn irradiance_cache(
     };
     // The records around texel i within the seed window, with their interpolation weights:
     // Ward's, times a tent that falls to zero at the window's edge.
-    let neighbours = |records: &[Option<Record>], i: usize, f: &mut dyn FnMut(&Record, f32)| {
+    let neighbours = |records: &Records, i: usize, f: &mut dyn FnMut(&Record, f32)| {
         let sample = representative(layout.texel_samples(i));
         let page = i / (w * h);
         let (x, y) = (i % w, (i / w) % h);
         for yy in y.saturating_sub(s)..(y + s + 1).min(h) {
             for xx in x.saturating_sub(s)..(x + s + 1).min(w) {
-                if let Some(rec) = &records[(page * h + yy) * w + xx] {
+                if let Some(rec) = records.at((page * h + yy) * w + xx) {
                     let eps = error(rec, sample.position, sample.normal);
                     let tent = |d: usize| 1.0 - d as f32 / (s + 1) as f32;
                     if eps < a {
@@ -308,40 +323,38 @@ fn irradiance_cache(
         }
     };
 
-    // 1. Seeds on the grid.
-    let n = covered.len();
-    let mut records: Vec<Option<Record>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let (x, y) = (i % w, (i / w) % h);
-            (covered[i] && x % s == 0 && y % s == 0).then(|| record_at(i))
-        })
-        .collect();
-    // 2. Texels no seed covers get their own record.
-    let refine: Vec<Option<Record>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            if !covered[i] || records[i].is_some() {
-                return None;
-            }
-            let mut valid = false;
-            neighbours(&records, i, &mut |_, _| valid = true);
-            (!valid).then(|| record_at(i))
-        })
-        .collect();
-    for (r, extra) in records.iter_mut().zip(refine) {
-        if extra.is_some() {
-            *r = extra;
+    // 1. Seeds on the grid. 2. Texels that no record covers validly get their own, level by
+    // level on grids of half the spacing down to every texel, each level seeing the records
+    // of the coarser ones: a chart smaller than the seed grid then gets a record or two,
+    // not one per texel.
+    let on_grid = |i: usize, spacing: usize| {
+        (i % w).is_multiple_of(spacing) && ((i / w) % h).is_multiple_of(spacing)
+    };
+    let mut records = Records::new(layout.texel_count());
+    let mut spacing = s;
+    loop {
+        let level: Vec<(usize, Record)> = texels
+            .par_iter()
+            .filter_map(|&i| {
+                if !on_grid(i, spacing) || records.at(i).is_some() {
+                    return None;
+                }
+                let mut valid = false;
+                neighbours(&records, i, &mut |_, _| valid = true);
+                (!valid).then(|| (i, record_at(i)))
+            })
+            .collect();
+        records.extend(level);
+        if spacing == 1 {
+            break;
         }
+        spacing /= 2;
     }
-    let count = records.iter().filter(|r| r.is_some()).count();
+    let count = records.len();
     // 3. Interpolation.
-    let smooth = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            if !covered[i] {
-                return Rgb::BLACK;
-            }
+    let smooth = texels
+        .par_iter()
+        .map(|&i| {
             if half + 1 == HALVES {
                 progress(1);
             }
@@ -353,9 +366,46 @@ fn irradiance_cache(
             if wsum > 0.0 {
                 sum / wsum
             } else {
-                records[i].map_or(Rgb::BLACK, |r| r.e)
+                records.at(i).map_or(Rgb::BLACK, |r| r.e)
             }
         })
         .collect();
     (smooth, count)
+}
+
+/// Irradiance-cache records by atlas texel: a 4-byte slot per texel, the records packed.
+struct Records {
+    /// Index into `records` for each atlas texel, [`Records::NONE`] where it has none.
+    slot: Vec<u32>,
+    records: Vec<Record>,
+}
+
+impl Records {
+    const NONE: u32 = u32::MAX;
+
+    fn new(texels: usize) -> Records {
+        Records {
+            slot: vec![Records::NONE; texels],
+            records: Vec::new(),
+        }
+    }
+
+    fn at(&self, texel: usize) -> Option<&Record> {
+        match self.slot[texel] {
+            Records::NONE => None,
+            k => Some(&self.records[k as usize]),
+        }
+    }
+
+    fn len(&self) -> usize {
+        self.records.len()
+    }
+
+    /// Adds a record at each texel (texels without one so far).
+    fn extend(&mut self, records: Vec<(usize, Record)>) {
+        for (texel, record) in records {
+            self.slot[texel] = u32::try_from(self.records.len()).expect("under 2^32 records");
+            self.records.push(record);
+        }
+    }
 }

@@ -144,9 +144,20 @@ pub fn r2(index: u32, shift: Vec2) -> Vec2 {
     const G: f64 = 1.324_717_957_244_746; // plastic number
     let a1 = 1.0 / G;
     let a2 = 1.0 / (G * G);
-    let x = (0.5 + a1 * index as f64).fract() as f32;
-    let y = (0.5 + a2 * index as f64).fract() as f32;
-    Vec2::new((x + shift.x).fract(), (y + shift.y).fract())
+    let x = fract64(0.5 + a1 * index as f64) as f32;
+    let y = fract64(0.5 + a2 * index as f64) as f32;
+    Vec2::new(fract32(x + shift.x), fract32(y + shift.y))
+}
+
+/// `x.fract()` for −1 < x < 2⁶⁴, bit for bit, without the libm `trunc` call that baseline
+/// x86-64 (no SSE4.1) makes for it: the sequences below call it on every sample.
+pub fn fract64(x: f64) -> f64 {
+    x - (x as u64) as f64
+}
+
+/// `x.fract()` for −1 < x < 2³², bit for bit, without a libm call (see [`fract64`]).
+pub fn fract32(x: f32) -> f32 {
+    x - (x as u32) as f32
 }
 
 /// Point `index` of Roberts' R3 sequence (the 3D generalisation of [`r2`], from the root
@@ -156,8 +167,8 @@ pub fn r3(index: u32, shift: [f32; 3]) -> [f32; 3] {
     const G: f64 = 1.220_744_084_605_759_5;
     let a = [1.0 / G, 1.0 / (G * G), 1.0 / (G * G * G)];
     [0, 1, 2].map(|d| {
-        let x = (0.5 + a[d] * index as f64).fract() as f32;
-        ((x + shift[d]).fract()).min(ONE_MINUS_EPSILON)
+        let x = fract64(0.5 + a[d] * index as f64) as f32;
+        fract32(x + shift[d]).min(ONE_MINUS_EPSILON)
     })
 }
 

@@ -24,18 +24,48 @@ use glam::Vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 use std::f32::consts::{FRAC_1_PI, PI};
-use std::num::NonZeroUsize;
 
 /// Irradiance estimated once at a subset of the global photons, so that a final-gather lookup
 /// is a nearest-neighbour query instead of a k-NN estimate.
+///
+/// The points are split by facing, into one k-d tree per dominant axis of the normal (±x,
+/// ±y, ±z), so points of a surface facing elsewhere (the street beside a wall, the other side
+/// of a thin slab) never stand nearest to a query and a single nearest-neighbour search per
+/// facing suffices.
 pub struct PrecomputedIrradiance {
-    /// Normal and irradiance (W/m²) at each point; the tree's items index it.
-    points: Vec<PrecomputedPoint>,
-    tree: Option<ImmutableKdTree<f32, 3>>,
+    facings: [Facing; 6],
     /// Largest distance (m) at which a lookup accepts a point.
     max_radius: f32,
     /// Smallest cosine between a point's normal and the query normal.
     min_normal_cos: f32,
+}
+
+/// The precomputed points whose normal's dominant axis is one of the six.
+#[derive(Default)]
+struct Facing {
+    /// Normal and irradiance (W/m²) at each point; the tree's items index it.
+    points: Vec<PrecomputedPoint>,
+    tree: Option<ImmutableKdTree<f32, 3>>,
+}
+
+/// Index 0–5 of the dominant axis of `n` with its sign: +x, −x, +y, −y, +z, −z.
+fn facing_of(n: Vec3) -> usize {
+    let a = n.abs();
+    let axis = if a.x >= a.y && a.x >= a.z {
+        0
+    } else if a.y >= a.z {
+        1
+    } else {
+        2
+    };
+    2 * axis + usize::from(n[axis] < 0.0)
+}
+
+/// The unit axis of facing `f` ([`facing_of`]).
+fn facing_axis(f: usize) -> Vec3 {
+    let mut v = Vec3::ZERO;
+    v[f / 2] = if f.is_multiple_of(2) { 1.0 } else { -1.0 };
+    v
 }
 
 /// One point of [`PrecomputedIrradiance`].
@@ -72,9 +102,6 @@ const SHORT_RAY_DIRECT: DirectSampling = DirectSampling {
     target_error: 1.0,
 };
 
-/// Candidates a lookup examines for one with a matching normal.
-const LOOKUP_CANDIDATES: usize = 4;
-
 impl PrecomputedIrradiance {
     /// Estimates the total irradiance (all paths) at every `every`-th photon of `global`, in
     /// parallel.
@@ -96,14 +123,21 @@ impl PrecomputedIrradiance {
                 }
             })
             .collect();
-        let positions: Vec<[f32; 3]> = sites.iter().map(|ph| ph.point()).collect();
-        let tree = (!positions.is_empty()).then(|| {
-            ImmutableKdTree::new_from_slice_parallel(&positions)
-                .expect("point count fits the k-d tree's u32 items")
-        });
+        let mut positions: [Vec<[f32; 3]>; 6] = Default::default();
+        let mut facings: [Facing; 6] = Default::default();
+        for (ph, point) in sites.iter().zip(points) {
+            let f = facing_of(ph.normal());
+            positions[f].push(ph.point());
+            facings[f].points.push(point);
+        }
+        for (facing, positions) in facings.iter_mut().zip(&positions) {
+            facing.tree = (!positions.is_empty()).then(|| {
+                ImmutableKdTree::new_from_slice_parallel(positions)
+                    .expect("point count fits the k-d tree's u32 items")
+            });
+        }
         PrecomputedIrradiance {
-            points,
-            tree,
+            facings,
             max_radius: settings.max_radius,
             min_normal_cos: settings.min_normal_cos,
         }
@@ -111,32 +145,52 @@ impl PrecomputedIrradiance {
 
     /// Number of points with a precomputed irradiance.
     pub fn len(&self) -> usize {
-        self.points.len()
+        self.facings.iter().map(|f| f.points.len()).sum()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.points.is_empty()
+        self.len() == 0
     }
 
-    /// Irradiances of the nearest point to `p` whose normal matches `n`, `None` when no such
-    /// point lies within the max radius.
-    pub fn lookup(&self, p: Vec3, n: Vec3) -> Option<Irradiances> {
-        let tree = self.tree.as_ref()?;
-        let r2 = self.max_radius * self.max_radius;
-        // k-NN then the radius cut: see `PhotonMap::irradiance`.
-        tree.query(&p.to_array())
-            .nearest_n::<SquaredEuclidean<f32>>(
-                NonZeroUsize::new(LOOKUP_CANDIDATES).expect("nonzero"),
-            )
-            .execute()
-            .into_iter()
-            .filter(|f| f.distance <= r2)
-            .map(|f| &self.points[f.item as usize])
-            .find(|point| point.normal.unpack().dot(n) >= self.min_normal_cos)
-            .map(|point| Irradiances {
+    /// Irradiances of the nearest point to `p` whose normal matches `n`, among the nearest
+    /// of each facing a matching normal can have; black when none lies within the max
+    /// radius. The max radius holds about 16 × k photons at the map's mean density
+    /// ([`EstimateSettings::adaptive`]), so a surface with no precomputed point (one in
+    /// `every` photons) inside it receives well under 1% of the mean irradiance.
+    pub fn lookup(&self, p: Vec3, n: Vec3) -> Irradiances {
+        // A normal m within the cosine limit of n is at most |m − n| = √(2(1 − cos)) from
+        // it, and its dominant axis e has m·e ≥ 1/√3: so only facings with n·e above the
+        // difference can hold a match.
+        let reach = 1.0 / 3f32.sqrt() - (2.0 * (1.0 - self.min_normal_cos)).max(0.0).sqrt();
+        let mut best: Option<(f32, &PrecomputedPoint)> = None;
+        for (f, facing) in self.facings.iter().enumerate() {
+            let Some(tree) = &facing.tree else {
+                continue;
+            };
+            if f != facing_of(n) && n.dot(facing_axis(f)) < reach {
+                continue;
+            }
+            let nearest = tree
+                .query(&p.to_array())
+                .nearest_one::<SquaredEuclidean<f32>>()
+                .execute();
+            let point = &facing.points[nearest.item as usize];
+            if best.is_none_or(|(d, _)| nearest.distance < d)
+                && point.normal.unpack().dot(n) >= self.min_normal_cos
+            {
+                best = Some((nearest.distance, point));
+            }
+        }
+        match best {
+            Some((d, point)) if d <= self.max_radius * self.max_radius => Irradiances {
                 all: point.all.unpack(),
                 indirect: point.indirect.unpack(),
-            })
+            },
+            _ => Irradiances {
+                all: Rgb::BLACK,
+                indirect: Rgb::BLACK,
+            },
+        }
     }
 }
 
@@ -164,10 +218,9 @@ impl PhotonMaps {
     /// Total and indirect irradiance arriving at a diffuse point `p` on the side of `n`: the
     /// precomputed values when there are some, else k-NN estimates from the global map.
     fn irradiance_at(&self, p: Vec3, n: Vec3) -> Irradiances {
-        self.irradiance
-            .as_ref()
-            .and_then(|pre| pre.lookup(p, n))
-            .unwrap_or_else(|| {
+        match &self.irradiance {
+            Some(pre) => pre.lookup(p, n),
+            None => {
                 let [all, indirect] = self.global.irradiances(
                     p,
                     n,
@@ -175,7 +228,8 @@ impl PhotonMaps {
                     &self.global_estimate,
                 );
                 Irradiances { all, indirect }
-            })
+            }
+        }
     }
 
     /// Indirect irradiance E_ind in W/m² at the front face of a surface point `at` (geometric
@@ -233,7 +287,10 @@ impl PhotonMaps {
             let front = wo.dot(ng) > 0.0;
             let surface = scene.surface_material(&hit);
             let diffuse = surface.diffuse_weight();
-            if diffuse > 0.0 && (front || scene.materials[hit.material as usize].double_sided) {
+            let albedo = surface.diffuse_albedo();
+            // A surface that reflects nothing diffusely needs no irradiance lookup.
+            let reflects = diffuse > 0.0 && albedo.max_component() > 0.0;
+            if reflects && (front || scene.materials[hit.material as usize].double_sided) {
                 let side = if front { 1.0 } else { -1.0 };
                 let (n_side, ns_side) = (ng * side, hit.shading_normal * side);
                 let photons = self.irradiance_at(hit.position.p, n_side);
@@ -249,7 +306,7 @@ impl PhotonMaps {
                 } else {
                     photons.all
                 };
-                radiance += throughput * surface.diffuse_albedo() * e * FRAC_1_PI;
+                radiance += throughput * albedo * e * FRAC_1_PI;
             }
             // The specular lobes, chosen in proportion to their weights, carry the rest.
             let specular = 1.0 - diffuse;

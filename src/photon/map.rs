@@ -105,6 +105,13 @@ impl EstimateSettings {
     }
 }
 
+/// A photon found by a radius search: its squared distance (m²) and index.
+#[derive(Clone, Copy, Debug)]
+struct Neighbour {
+    distance: f32,
+    item: u32,
+}
+
 /// Stored photons with a k-d tree over their positions.
 pub struct PhotonMap {
     /// In the order they were stored (emission order); the tree's items index it.
@@ -177,15 +184,35 @@ impl PhotonMap {
             return sums;
         };
         let max_r2 = settings.max_radius * settings.max_radius;
-        // The k nearest, then cut to the max radius: a k-NN search prunes by its k-th
-        // distance, where a radius-bounded one would visit every photon inside the radius.
-        let mut found = tree
-            .query(&p.to_array())
-            .nearest_n::<SquaredEuclidean<f32>>(k)
-            .execute();
-        found.retain(|f| f.distance <= max_r2);
-        let r2 = if found.len() == k.get() {
-            found.iter().fold(0.0f32, |m, f| m.max(f.distance))
+        // The k nearest within the max radius, by radius searches that collect every photon
+        // in a disc (unsorted; far cheaper per photon than a k-NN search, which keeps its
+        // candidates sorted): first the radius that holds k photons at the map's mean
+        // density (a quarter of the max radius, see `EstimateSettings::adaptive`), doubled
+        // until k photons lie inside or the max radius is reached, then the k nearest of
+        // those selected.
+        let k = k.get();
+        let mut r2 = max_r2 / 16.0;
+        let mut found: Vec<Neighbour> = Vec::with_capacity(4 * k);
+        loop {
+            found.clear();
+            tree.query(&p.to_array())
+                .within::<SquaredEuclidean<f32>>(r2)
+                .unsorted()
+                .visit(|f| {
+                    found.push(Neighbour {
+                        distance: f.distance,
+                        item: f.item,
+                    })
+                });
+            if found.len() >= k || r2 >= max_r2 {
+                break;
+            }
+            r2 = (r2 * 4.0).min(max_r2);
+        }
+        let r2 = if found.len() >= k {
+            found.select_nth_unstable_by(k - 1, |a, b| a.distance.total_cmp(&b.distance));
+            found.truncate(k);
+            found[k - 1].distance
         } else {
             max_r2
         };

@@ -303,7 +303,7 @@ impl EmissionSequence {
     /// Point `i` in [0,1)⁵.
     fn point(&self, i: u64) -> [f32; EMISSION_DIMS] {
         std::array::from_fn(|j| {
-            let x = (radical_inverse(BASES[j], i) + self.shift[j]).fract();
+            let x = sampling::fract64(radical_inverse(BASES[j], i) + self.shift[j]);
             (x as f32).min(sampling::ONE_MINUS_EPSILON)
         })
     }

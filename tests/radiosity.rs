@@ -13,6 +13,7 @@ use kiln::scene::fixtures::{
     cornell_box, Cuboid, Facing, LightDesc, MaterialDesc, Parallelogram, SceneBuilder,
 };
 use kiln::scene::Scene;
+use rayon::prelude::*;
 use std::f64::consts::PI;
 
 // ---------------------------------------------------------------------------------------------
@@ -119,24 +120,31 @@ fn point_to_rectangle_corner(a: f64, b: f64, c: f64) -> f64 {
 /// Area-weighted form factor from the patches of triangles `from` to those of triangles `to`.
 fn surface_form_factor(ff: &impl FormFactors, patches: &PatchSet, from: &[u32], to: &[u32]) -> f64 {
     let n = patches.len();
-    let mut scratch = ff.scratch();
-    let mut row = vec![0.0f32; n];
-    let (mut sum, mut area) = (0.0f64, 0.0f64);
-    for (i, p) in patches.patches.iter().enumerate() {
-        if !from.contains(&p.triangle) {
-            continue;
-        }
-        ff.row(i, &mut scratch, &mut row);
-        let to_sum: f64 = patches
-            .patches
-            .iter()
-            .zip(&row)
-            .filter(|(q, _)| to.contains(&q.triangle))
-            .map(|(_, &f)| f as f64)
-            .sum();
-        sum += p.area as f64 * to_sum;
-        area += p.area as f64;
-    }
+    // Rows in parallel (one scratch and row buffer per rayon job), summed in patch order so
+    // the result does not depend on the thread count.
+    let rows: Vec<(f64, f64)> = patches
+        .patches
+        .par_iter()
+        .enumerate()
+        .filter(|(_, p)| from.contains(&p.triangle))
+        .map_init(
+            || (ff.scratch(), vec![0.0f32; n]),
+            |(scratch, row), (i, p)| {
+                ff.row(i, scratch, row);
+                let to_sum: f64 = patches
+                    .patches
+                    .iter()
+                    .zip(row.iter())
+                    .filter(|(q, _)| to.contains(&q.triangle))
+                    .map(|(_, &f)| f as f64)
+                    .sum();
+                (p.area as f64 * to_sum, p.area as f64)
+            },
+        )
+        .collect();
+    let (sum, area) = rows
+        .iter()
+        .fold((0.0, 0.0), |(s, a), (ds, da)| (s + ds, a + da));
     sum / area
 }
 

@@ -158,11 +158,6 @@ struct Record {
     r: f32,
 }
 
-/// The smallest validity radius of an irradiance-cache record, in seed spacings over the
-/// accuracy a: the record is then valid out to 0.75 seed spacings on a flat surface, beyond
-/// the s/√2 ≈ 0.707 s that separate any texel from its nearest seed.
-const MIN_REACH: f32 = 0.75;
-
 /// Number of independent half-bakes a texel's value is the mean of.
 const HALVES: u64 = 2;
 
@@ -283,14 +278,10 @@ fn irradiance_cache(
             (i as u64) << 9 | half << 8 | 0xff,
         );
         let est = estimator.smooth_indirect(sample, &mut rng);
-        // Clamp the validity radius: never so small that a record fails to cover the texels
-        // nearest to it on the seed grid (up to s/√2 texels away: a record at every texel
-        // would be no cache, and a coarse map, such as a city's at a metre a texel, sees
-        // walls closer than a texel everywhere), never above the seed grid's reach.
+        // Clamp the validity radius: never below the record spacing's footprint (records at
+        // every texel would be no cache), never above the seed grid's reach.
         let foot = layout.footprints[i].max(1e-6);
-        let r = est
-            .validity
-            .clamp(MIN_REACH * s as f32 * foot / a, 4.0 * s as f32 * foot / a);
+        let r = est.validity.clamp(1.5 * foot, 4.0 * s as f32 * foot / a);
         Record {
             p: sample.position,
             n: sample.normal,

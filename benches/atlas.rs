@@ -10,7 +10,7 @@ use kiln::lightmap::{
 
 // The Cornell box, mesh type and brute-force probe shared with the tests.
 #[allow(dead_code, unused_imports)]
-#[path = "../tests/lightmap_atlas.rs"]
+#[path = "../tests/suite/lightmap_atlas.rs"]
 mod fixtures;
 use fixtures::{
     brute_force_probe, cornell_box, single_geometry, single_inputs, triangle_ids, Mesh,

@@ -2,7 +2,7 @@
 //! cosine bounce (incoherent) rays, on one and two threads, over a Cornell box, a furnished
 //! ~57k-triangle interior and a ~1M-triangle terrain; and BVH build time on each.
 
-#[path = "../tests/geometry_support/mod.rs"]
+#[path = "../tests/suite/geometry_support/mod.rs"]
 mod geometry_support;
 
 use std::time::Duration;

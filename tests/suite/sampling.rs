@@ -1,9 +1,7 @@
 //! Every sampling warp is χ²-tested against its claimed pdf, the discrete distribution
 //! against its weights, and the sample permutation for being one.
 
-mod common;
-
-use common::chi2::Chi2;
+use crate::common::chi2::Chi2;
 use glam::{Vec2, Vec3};
 use kiln::math::rng::{Domain, Rng};
 use kiln::math::sampling::{self, Distribution1D};

@@ -1,8 +1,6 @@
 //! BSDF sampling, Fresnel and Snell's law against closed forms.
 
-mod common;
-
-use common::chi2::Chi2;
+use crate::common::chi2::Chi2;
 use glam::{Vec2, Vec3};
 use kiln::material::{fresnel_dielectric, refract, Bsdf, Lobe, Transport};
 use kiln::math::rng::{Domain, Rng};

@@ -2,9 +2,7 @@
 //! folder, reads the EXRs back and compares texels with the analytic irradiance at the
 //! texel's own sample points (rebuilt through the same public API), weighted like the texel.
 
-mod bake_support;
-
-use bake_support::*;
+use crate::bake_support::*;
 use glam::Vec3;
 use kiln::error::Error;
 use kiln::math::Rgb;

@@ -1,9 +1,7 @@
 //! BVH queries against brute force, and rays spawned from surfaces against their own
 //! triangles, on random soups, closed boxes and contact geometry at several scales.
 
-mod geometry_support;
-
-use geometry_support::{bounce_rays, cuboid, interior, quad, Rng};
+use crate::geometry_support::{bounce_rays, cuboid, interior, quad, Rng};
 use glam::{Vec2, Vec3};
 use kiln::geometry::{Bvh, Hit, Ray, Triangle};
 use proptest::prelude::*;

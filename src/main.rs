@@ -174,6 +174,13 @@ fn parse_count(text: &str) -> Result<u64, String> {
 }
 
 fn main() -> ExitCode {
+    // Ctrl-C or SIGTERM mid-bake: remove the unfinished output folder (the previous output
+    // was never touched) and exit as an interrupted process does (128 + SIGINT).
+    // Best effort: without a handler the default action still ends the process.
+    let _ = ctrlc::set_handler(|| {
+        kiln::output::remove_unfinished();
+        std::process::exit(130);
+    });
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e)

@@ -2,6 +2,7 @@
 
 use std::fs;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use super::OutputError;
 
@@ -10,7 +11,10 @@ use super::OutputError;
 ///
 /// For `baked/cornell-box` the temporary folder is `baked/.cornell-box.tmp-<pid>`. Dropping an
 /// `OutputDir` without committing it removes the temporary folder, so an error (bad input, a
-/// failed stage) leaves neither half-written output nor a changed old one.
+/// failed stage) leaves neither half-written output nor a changed old one. An interrupted
+/// process removes its folders through [`remove_unfinished`] (the CLI calls it on Ctrl-C and
+/// SIGTERM); one that was killed outright leaves its folder, which the next bake to the same
+/// output removes once no process of that id is running.
 #[derive(Debug)]
 pub struct OutputDir {
     /// Where the folder ends up.
@@ -43,12 +47,14 @@ impl OutputDir {
             _ => PathBuf::from("."),
         };
         fs::create_dir_all(&parent).map_err(|source| io_error(&parent, source))?;
+        remove_stale(&parent, &name);
         let temporary_path = parent.join(format!(".{name}.tmp-{}", std::process::id()));
         if temporary_path.exists() {
             fs::remove_dir_all(&temporary_path)
                 .map_err(|source| io_error(&temporary_path, source))?;
         }
         fs::create_dir(&temporary_path).map_err(|source| io_error(&temporary_path, source))?;
+        unfinished().push(temporary_path.clone());
         Ok(Self {
             final_path: final_path.to_owned(),
             temporary_path,
@@ -99,6 +105,7 @@ impl OutputDir {
             return Err(io_error(&self.final_path, source));
         }
         self.committed = true;
+        unfinished().retain(|p| p != &self.temporary_path);
         if replacing {
             remove_any(&aside).map_err(|source| io_error(&aside, source))?;
         }
@@ -111,6 +118,50 @@ impl Drop for OutputDir {
         if !self.committed {
             // Nothing to report to from drop; a leftover folder is hidden and named by pid.
             let _ = fs::remove_dir_all(&self.temporary_path);
+            unfinished().retain(|p| p != &self.temporary_path);
+        }
+    }
+}
+
+/// Temporary folders of this process not yet committed or dropped.
+static UNFINISHED: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn unfinished() -> std::sync::MutexGuard<'static, Vec<PathBuf>> {
+    UNFINISHED
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
+/// Removes every temporary output folder of this process that is not yet committed: for an
+/// interrupt handler, just before the process exits. Best effort, errors are ignored.
+pub fn remove_unfinished() {
+    for path in unfinished().drain(..) {
+        let _ = fs::remove_dir_all(&path);
+    }
+}
+
+/// Removes `parent/.<name>.tmp-<pid>` folders left by kiln processes that no longer run (a bake
+/// killed outright). Only where the system lists its processes in `/proc`; best effort.
+fn remove_stale(parent: &Path, name: &str) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let prefix = format!(".{name}.tmp-");
+    let Ok(entries) = fs::read_dir(parent) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let file_name = entry.file_name();
+        let Some(pid) = file_name
+            .to_str()
+            .and_then(|n| n.strip_prefix(&prefix))
+            .and_then(|pid| pid.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        let is_dir = entry.file_type().is_ok_and(|t| t.is_dir());
+        if is_dir && pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = fs::remove_dir_all(entry.path());
         }
     }
 }

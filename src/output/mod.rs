@@ -48,7 +48,7 @@ pub use difference::{
     false_colour, false_colour_relative_difference, symmetric_relative_difference, DifferenceStats,
     RelativeDifference, FALSE_COLOUR_FULL_SCALE, ZERO_FRACTION,
 };
-pub use dir::{occupant, Occupant, OutputDir};
+pub use dir::{occupant, remove_unfinished, Occupant, OutputDir};
 pub use glb::{write_lightmapped_glb, LightmappedGlb, LightmappedPrimitive};
 pub use report::write_report;
 

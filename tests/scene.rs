@@ -43,7 +43,10 @@ fn missing_and_short_buffers() {
     let msg = load_error("missing-buffer.gltf");
     assert!(msg.contains("does not exist"), "{msg}");
     let msg = load_error("short-buffer.gltf");
-    assert!(msg.contains("buffer 0"), "{msg}");
+    assert!(
+        msg.contains("buffers[0]") && msg.contains("fewer than"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -157,4 +160,47 @@ fn shipped_cornell_box_matches_the_measured_data() {
             .unwrap();
         assert!(hit.geometric_normal.dot(d) < 0.0, "{d}: back face hit");
     }
+}
+
+#[test]
+fn out_of_range_factors_are_clamped_with_warnings() {
+    let s = kiln::scene::load(&data("clamped-factors.gltf")).unwrap();
+    let m = &s.materials[0];
+    assert_eq!(m.base_color, [1.0, 0.5, 0.0, 1.0]);
+    assert_eq!(m.roughness, 1.0);
+    match &s.lights[0] {
+        Light::Point { intensity, .. } => {
+            assert_eq!(
+                intensity.to_array(),
+                [0.0, 2.5, 5.0],
+                "colour [0, 0.5, 1] × 5 W/sr"
+            );
+        }
+        other => panic!("expected the point light, got {other:?}"),
+    }
+    for what in [
+        "baseColorFactor[0] is 2",
+        "baseColorFactor[2] is -0.5",
+        "roughnessFactor is 1.5",
+        "color[0] is -1",
+        "color[2] is 2",
+    ] {
+        assert!(
+            s.warnings
+                .iter()
+                .any(|w| w.contains(what) && w.contains("clamped")),
+            "no warning for {what}: {:?}",
+            s.warnings
+        );
+    }
+}
+
+/// A 200-level chain of nodes (each with one parent) is a tree, not a cycle: its transforms
+/// compose to a 2 m lift.
+#[test]
+fn a_deep_node_chain_loads() {
+    let s = kiln::scene::load(&data("deep-chain.gltf")).unwrap();
+    assert_eq!(s.instances.len(), 1);
+    let lift = s.instances[0].transform.w_axis.y;
+    assert!((lift - 2.0).abs() < 1e-4, "{lift}");
 }

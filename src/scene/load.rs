@@ -2,9 +2,12 @@
 //!
 //! Everything that can be wrong with an input file becomes an [`Error::Input`] naming the
 //! file and the node, mesh or accessor; problems that leave the scene usable (skipped
-//! primitives, degenerate triangles, no lights) become warnings in [`Scene::warnings`].
+//! primitives, degenerate triangles, no lights, numbers clamped into range) become warnings in
+//! [`Scene::warnings`]. [`validate`] checks the document, its files and its buffers before the
+//! `gltf` crate reads them, and guards each read; its module doc says which numbers are
+//! refused and which are clamped.
 
-use super::{Aabb, Camera, Instance, Primitive, Scene};
+use super::{validate, Aabb, Camera, Instance, Primitive, Scene};
 use crate::error::{Error, Result};
 use crate::geometry::{Bvh, Triangle};
 use crate::light::{AreaLight, Light};
@@ -13,6 +16,7 @@ use crate::math::{sampling, Rgb};
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use gltf::khr_lights_punctual::Kind;
 use std::collections::HashMap;
+use std::ops::RangeInclusive;
 use std::path::Path;
 
 /// The glTF extensions kiln reads; a file requiring any other cannot be loaded faithfully.
@@ -47,29 +51,32 @@ pub fn load(path: &Path) -> Result<Scene> {
             )));
         }
     }
-    let gltf = gltf::Gltf::from_slice(&bytes)
+    let gltf::Gltf { document, mut blob } = gltf::Gltf::from_slice(&bytes)
         .map_err(|e| bad(format!("invalid glTF: {}", describe(&e))))?;
-    let base = path.parent();
-    for buffer in gltf.document.buffers() {
-        if let gltf::buffer::Source::Uri(uri) = buffer.source() {
-            let local = !uri.starts_with("data:") && !uri.contains("://");
-            let file = base.unwrap_or(Path::new(".")).join(uri);
-            if local && !file.exists() {
-                return Err(bad(format!(
-                    "buffer {} refers to {}, which does not exist",
-                    buffer.index(),
-                    file.display()
-                )));
-            }
-        }
+    let doc = &document;
+    validate::document(path, doc, bytes.starts_with(b"glTF"))?;
+    validate::files(path, doc)?;
+    let base = Some(path.parent().unwrap_or(Path::new("")));
+    let mut buffers = Vec::with_capacity(doc.buffers().len());
+    for buffer in doc.buffers() {
+        let what = format!("buffers[{}]", buffer.index());
+        buffers.push(validate::guarded(path, &what, || {
+            gltf::buffer::Data::from_source_and_blob(buffer.source(), base, &mut blob)
+                .map_err(|e| bad(format!("{what}: cannot load: {}", describe(&e))))
+        })?);
     }
-    let buffers = gltf::import_buffers(&gltf.document, base, gltf.blob.clone())
-        .map_err(|e| bad(format!("cannot load buffers: {}", describe(&e))))?;
-    let images = gltf::import_images(&gltf.document, base, &buffers)
-        .map_err(|e| bad(format!("cannot load images: {}", describe(&e))))?;
+    validate::contents(path, doc, &buffers)?;
+    let mut images = Vec::with_capacity(doc.images().len());
+    for image in doc.images() {
+        let what = format!("images[{}]", image.index());
+        images.push(validate::guarded(path, &what, || {
+            gltf::image::Data::from_source(image.source(), base, &buffers)
+                .map_err(|e| bad(format!("{what}: cannot decode: {}", describe(&e))))
+        })?);
+    }
     Loader {
         path,
-        doc: &gltf.document,
+        doc,
         buffers: &buffers,
         images: &images,
         textures: Vec::new(),
@@ -87,11 +94,6 @@ fn describe(e: &gltf::Error) -> String {
             .map(|(p, e)| format!("{p}: {e}"))
             .collect::<Vec<_>>()
             .join("; "),
-        gltf::Error::BufferLength {
-            buffer,
-            expected,
-            actual,
-        } => format!("buffer {buffer} is {actual} bytes, shorter than its byteLength {expected}"),
         other => other.to_string(),
     }
 }
@@ -120,8 +122,81 @@ impl Loader<'_> {
         Error::input(self.path, m)
     }
 
+    /// A number the file gives, checked by [`validate::factor`].
+    fn factor(
+        &mut self,
+        what: &dyn Fn() -> String,
+        value: f32,
+        range: RangeInclusive<f32>,
+    ) -> Result<f32> {
+        validate::factor(self.path, &mut self.warnings, what, value, range)
+    }
+
+    /// An RGB(A) colour the file gives, each component checked into [0, 1].
+    fn colour<const N: usize>(&mut self, what: &str, c: [f32; N]) -> Result<[f32; N]> {
+        let mut out = c;
+        for (k, ck) in out.iter_mut().enumerate() {
+            *ck = self.factor(&|| format!("{what}[{k}]"), *ck, 0.0..=1.0)?;
+        }
+        Ok(out)
+    }
+
+    /// A KHR_lights_punctual light at the node with transform `world`: its colour checked into
+    /// [0, 1], its intensity into [0, MAX_RADIOMETRIC], its cone angles into
+    /// 0 ≤ inner ≤ outer ≤ π/2.
+    fn punctual_light(
+        &mut self,
+        light: &gltf::khr_lights_punctual::Light,
+        world: Mat4,
+    ) -> Result<Light> {
+        let at = format!("KHR_lights_punctual.lights[{}]", light.index());
+        let colour = self.colour(&format!("{at}.color"), light.color())?;
+        let intensity = self.factor(
+            &|| format!("{at}.intensity"),
+            light.intensity(),
+            0.0..=validate::MAX_RADIOMETRIC,
+        )?;
+        let colour = Rgb::from_array(colour) * intensity;
+        let position = world.transform_point3(Vec3::ZERO);
+        // Punctual lights point down their node's local −Z.
+        let direction = world.transform_vector3(-Vec3::Z).normalize_or(-Vec3::Z);
+        Ok(match light.kind() {
+            Kind::Point => Light::Point {
+                position,
+                intensity: colour,
+            },
+            Kind::Spot {
+                inner_cone_angle,
+                outer_cone_angle,
+            } => {
+                let right_angle = std::f32::consts::FRAC_PI_2;
+                let outer = self.factor(
+                    &|| format!("{at}.spot.outerConeAngle"),
+                    outer_cone_angle,
+                    0.0..=right_angle,
+                )?;
+                let inner = self.factor(
+                    &|| format!("{at}.spot.innerConeAngle"),
+                    inner_cone_angle,
+                    0.0..=outer,
+                )?;
+                Light::Spot {
+                    position,
+                    direction,
+                    intensity: colour,
+                    cos_inner: inner.cos(),
+                    cos_outer: outer.cos(),
+                }
+            }
+            Kind::Directional => Light::Directional {
+                direction,
+                irradiance: colour,
+            },
+        })
+    }
+
     fn run(mut self) -> Result<Scene> {
-        let materials = self.materials();
+        let materials = self.materials()?;
         // Walk the node hierarchy of the default scene (or every root when there is none).
         let roots: Vec<gltf::Node> = match self.doc.default_scene().or(self.doc.scenes().next()) {
             Some(s) => s.nodes().collect(),
@@ -143,12 +218,8 @@ impl Loader<'_> {
             .rev()
             .map(|n| (n, Mat4::IDENTITY))
             .collect();
-        let mut visits = 0usize;
+        // Validation leaves a forest (one parent per node, no cycle): each node is visited once.
         while let Some((node, parent)) = stack.pop() {
-            visits += 1;
-            if visits > 10 * self.doc.nodes().len() + 10 {
-                return Err(self.bad("the node hierarchy has a cycle".into()));
-            }
             let local = Mat4::from_cols_array_2d(&node.transform().matrix());
             let world = parent * local;
             if !world.is_finite() {
@@ -162,21 +233,31 @@ impl Loader<'_> {
                 });
             }
             if let Some(light) = node.light() {
-                lights.push(punctual_light(&light, world));
+                lights.push(self.punctual_light(&light, world)?);
             }
             if let Some(camera) = node.camera() {
                 match camera.projection() {
-                    gltf::camera::Projection::Perspective(p) => cameras.push(Camera {
-                        name: camera
-                            .name()
-                            .or(node.name())
-                            .map_or_else(|| format!("camera #{}", camera.index()), String::from),
-                        position: world.transform_point3(Vec3::ZERO),
-                        forward: world.transform_vector3(-Vec3::Z).normalize(),
-                        up: world.transform_vector3(Vec3::Y).normalize(),
-                        yfov: p.yfov(),
-                        aspect: p.aspect_ratio(),
-                    }),
+                    gltf::camera::Projection::Perspective(p) => {
+                        let at = format!("cameras[{}].perspective", camera.index());
+                        let yfov = self.factor(&|| format!("{at}.yfov"), p.yfov(), 1e-4..=3.1)?;
+                        let aspect = match p.aspect_ratio() {
+                            Some(a) => {
+                                Some(self.factor(&|| format!("{at}.aspectRatio"), a, 1e-4..=1e4)?)
+                            }
+                            None => None,
+                        };
+                        cameras.push(Camera {
+                            name: camera.name().or(node.name()).map_or_else(
+                                || format!("camera #{}", camera.index()),
+                                String::from,
+                            ),
+                            position: world.transform_point3(Vec3::ZERO),
+                            forward: world.transform_vector3(-Vec3::Z).normalize(),
+                            up: world.transform_vector3(Vec3::Y).normalize(),
+                            yfov,
+                            aspect,
+                        })
+                    }
                     gltf::camera::Projection::Orthographic(_) => self.warnings.push(format!(
                         "{}: orthographic camera skipped (kiln renders perspective cameras)",
                         node_name(&node)
@@ -347,13 +428,14 @@ impl Loader<'_> {
         Some(id)
     }
 
-    fn materials(&mut self) -> Vec<Material> {
+    fn materials(&mut self) -> Result<Vec<Material>> {
         let mut out: Vec<Material> = Vec::new();
         for m in self.doc.materials() {
-            let name = m.name().map_or_else(
-                || format!("material #{}", m.index().unwrap_or(0)),
-                String::from,
-            );
+            let i = m.index().unwrap_or(0);
+            let name = m
+                .name()
+                .map_or_else(|| format!("material #{i}"), String::from);
+            let at = format!("materials[{i}]");
             let pbr = m.pbr_metallic_roughness();
             let base_color_texture = self.texture(pbr.base_color_texture(), true, &name);
             let metallic_roughness_texture =
@@ -361,38 +443,85 @@ impl Loader<'_> {
             let emissive_texture = self.texture(m.emissive_texture(), true, &name);
             let (transmission, transmission_texture) = match m.transmission() {
                 Some(t) => (
-                    t.transmission_factor(),
+                    self.factor(
+                        &|| format!("{at}.KHR_materials_transmission.transmissionFactor"),
+                        t.transmission_factor(),
+                        0.0..=1.0,
+                    )?,
                     self.texture(t.transmission_texture(), false, &name),
                 ),
                 None => (0.0, None),
             };
-            let emission =
-                Rgb::from_array(m.emissive_factor()) * m.emissive_strength().unwrap_or(1.0);
+            let emissive_factor =
+                self.colour(&format!("{at}.emissiveFactor"), m.emissive_factor())?;
+            let emissive_strength = match m.emissive_strength() {
+                Some(s) => self.factor(
+                    &|| format!("{at}.KHR_materials_emissive_strength.emissiveStrength"),
+                    s,
+                    0.0..=validate::MAX_RADIOMETRIC,
+                )?,
+                None => 1.0,
+            };
+            let base_color = self.colour(
+                &format!("{at}.pbrMetallicRoughness.baseColorFactor"),
+                pbr.base_color_factor(),
+            )?;
+            let metallic = self.factor(
+                &|| format!("{at}.pbrMetallicRoughness.metallicFactor"),
+                pbr.metallic_factor(),
+                0.0..=1.0,
+            )?;
+            let roughness = self.factor(
+                &|| format!("{at}.pbrMetallicRoughness.roughnessFactor"),
+                pbr.roughness_factor(),
+                0.0..=1.0,
+            )?;
+            let ior = match m.ior() {
+                Some(ior) => {
+                    self.factor(&|| format!("{at}.KHR_materials_ior.ior"), ior, 1.0..=10.0)?
+                }
+                None => 1.5,
+            };
+            let alpha_mode = match m.alpha_mode() {
+                gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+                gltf::material::AlphaMode::Mask => AlphaMode::Mask {
+                    cutoff: self.factor(
+                        &|| format!("{at}.alphaCutoff"),
+                        m.alpha_cutoff().unwrap_or(0.5),
+                        0.0..=1.0,
+                    )?,
+                },
+                gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+            };
             out.push(Material {
                 name,
-                base_color: pbr.base_color_factor(),
+                base_color,
                 base_color_texture,
-                emission,
+                emission: Rgb::from_array(emissive_factor) * emissive_strength,
                 emissive_texture,
-                metallic: pbr.metallic_factor(),
-                roughness: pbr.roughness_factor(),
+                metallic,
+                roughness,
                 metallic_roughness_texture,
                 transmission,
                 transmission_texture,
-                ior: m.ior().unwrap_or(1.5),
+                ior,
                 double_sided: m.double_sided(),
-                alpha_mode: match m.alpha_mode() {
-                    gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
-                    gltf::material::AlphaMode::Mask => AlphaMode::Mask {
-                        cutoff: m.alpha_cutoff().unwrap_or(0.5),
-                    },
-                    gltf::material::AlphaMode::Blend => AlphaMode::Blend,
-                },
+                alpha_mode,
             });
         }
         // glTF's default material, for primitives without one.
         out.push(Material::default());
-        out
+        Ok(out)
+    }
+
+    /// `values` when every one is `ok`; otherwise none, with `warning`.
+    fn all_or_none<T>(&mut self, values: Vec<T>, ok: fn(&T) -> bool, warning: String) -> Vec<T> {
+        if values.iter().all(ok) {
+            values
+        } else {
+            self.warnings.push(warning);
+            Vec::new()
+        }
     }
 
     /// Reads one primitive; `None` (with a warning) when it is not made of triangles.
@@ -418,42 +547,33 @@ impl Loader<'_> {
             ));
             return Ok(None);
         }
-        let get = |s: &gltf::Semantic| prim.get(s);
-        let pos_acc = get(&gltf::Semantic::Positions)
-            .ok_or_else(|| self.bad(format!("{name}: primitive has no POSITION")))?;
-        for (semantic, acc) in prim.attributes() {
-            self.check_accessor(&acc, &format!("{name} {semantic:?}"))?;
+        if prim.get(&gltf::Semantic::Positions).is_none() {
+            return Err(self.bad(format!("{name}: primitive has no POSITION")));
         }
-        if let Some(acc) = prim.indices() {
-            self.check_accessor(&acc, &format!("{name} indices"))?;
-        }
-        let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
-        let positions: Vec<Vec3> = reader
-            .read_positions()
-            .ok_or_else(|| self.bad(format!("{name}: cannot read POSITION")))?
-            .map(Vec3::from)
-            .collect();
+        // Validation checked every accessor's layout and format, and that the attributes
+        // agree in count, so the reads below cannot fail; the guard is the last line.
+        let (positions, normals, uv0, flat) = validate::guarded(self.path, &name, || {
+            let reader = prim.reader(|b| self.buffers.get(b.index()).map(|d| &d.0[..]));
+            let positions: Vec<Vec3> = reader
+                .read_positions()
+                .ok_or_else(|| self.bad(format!("{name}: cannot read POSITION")))?
+                .map(Vec3::from)
+                .collect();
+            let normals: Vec<Vec3> = reader
+                .read_normals()
+                .map(|it| it.map(Vec3::from).collect())
+                .unwrap_or_default();
+            let uv0: Vec<Vec2> = reader
+                .read_tex_coords(0)
+                .map(|it| it.into_f32().map(Vec2::from).collect())
+                .unwrap_or_default();
+            let flat: Vec<u32> = match reader.read_indices() {
+                Some(it) => it.into_u32().collect(),
+                None => (0..positions.len() as u32).collect(),
+            };
+            Ok((positions, normals, uv0, flat))
+        })?;
         let n = positions.len();
-        let normals: Vec<Vec3> = reader
-            .read_normals()
-            .map(|it| it.map(Vec3::from).collect())
-            .unwrap_or_default();
-        let uv0: Vec<Vec2> = reader
-            .read_tex_coords(0)
-            .map(|it| it.into_f32().map(Vec2::from).collect())
-            .unwrap_or_default();
-        for (what, len) in [("NORMAL", normals.len()), ("TEXCOORD_0", uv0.len())] {
-            if len != 0 && len != n {
-                return Err(self.bad(format!(
-                    "{name}: {what} has {len} elements but POSITION has {n} (accessor {})",
-                    pos_acc.index()
-                )));
-            }
-        }
-        let flat: Vec<u32> = match reader.read_indices() {
-            Some(it) => it.into_u32().collect(),
-            None => (0..n as u32).collect(),
-        };
         if !flat.len().is_multiple_of(3) {
             self.warnings.push(format!(
                 "{name}: {} indices is not a multiple of 3; the last {} ignored",
@@ -489,14 +609,16 @@ impl Loader<'_> {
                 "{name}: NaN or infinite vertex positions; the triangles using them are skipped"
             ));
         }
-        let normals = if normals.iter().all(|n| n.is_finite()) {
-            normals
-        } else {
-            self.warnings.push(format!(
-                "{name}: non-finite normals; flat normals used instead"
-            ));
-            Vec::new()
-        };
+        let normals = self.all_or_none(
+            normals,
+            |n| n.is_finite(),
+            format!("{name}: non-finite normals; flat normals used instead"),
+        );
+        let uv0 = self.all_or_none(
+            uv0,
+            |uv| uv.is_finite(),
+            format!("{name}: non-finite TEXCOORD_0; textures are sampled at (0, 0) instead"),
+        );
         Ok(Some(Primitive {
             mesh: mesh.index(),
             primitive: prim.index(),
@@ -511,39 +633,6 @@ impl Loader<'_> {
             indices,
         }))
     }
-
-    /// The accessor's bytes lie inside its buffer view, and the view inside its buffer.
-    fn check_accessor(&self, acc: &gltf::Accessor, what: &str) -> Result<()> {
-        let Some(view) = acc.view() else {
-            return Ok(());
-        };
-        let buffer = view.buffer();
-        let data_len = self.buffers[buffer.index()].0.len();
-        if view.offset() + view.length() > data_len {
-            return Err(self.bad(format!(
-                "{what}: bufferView {} ends at byte {} but buffer {} has only {data_len} bytes",
-                view.index(),
-                view.offset() + view.length(),
-                buffer.index()
-            )));
-        }
-        let elem = acc.size();
-        let stride = view.stride().unwrap_or(elem);
-        let needed = if acc.count() == 0 {
-            0
-        } else {
-            acc.offset() + stride * (acc.count() - 1) + elem
-        };
-        if needed > view.length() {
-            return Err(self.bad(format!(
-                "{what}: accessor {} needs {needed} bytes but bufferView {} has {}",
-                acc.index(),
-                view.index(),
-                view.length()
-            )));
-        }
-        Ok(())
-    }
 }
 
 fn node_name(node: &gltf::Node) -> String {
@@ -551,33 +640,6 @@ fn node_name(node: &gltf::Node) -> String {
         || format!("node #{}", node.index()),
         |n| format!("node \"{n}\""),
     )
-}
-
-fn punctual_light(light: &gltf::khr_lights_punctual::Light, world: Mat4) -> Light {
-    let colour = Rgb::from_array(light.color()) * light.intensity();
-    let position = world.transform_point3(Vec3::ZERO);
-    // Punctual lights point down their node's local −Z.
-    let direction = world.transform_vector3(-Vec3::Z).normalize_or(-Vec3::Z);
-    match light.kind() {
-        Kind::Point => Light::Point {
-            position,
-            intensity: colour,
-        },
-        Kind::Spot {
-            inner_cone_angle,
-            outer_cone_angle,
-        } => Light::Spot {
-            position,
-            direction,
-            intensity: colour,
-            cos_inner: inner_cone_angle.cos(),
-            cos_outer: outer_cone_angle.cos(),
-        },
-        Kind::Directional => Light::Directional {
-            direction,
-            irradiance: colour,
-        },
-    }
 }
 
 /// sRGB transfer function decode (IEC 61966-2-1): an encoded value in [0, 1] to linear.

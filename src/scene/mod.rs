@@ -14,6 +14,7 @@ mod direct;
 pub mod fixtures;
 mod load;
 mod summary;
+mod validate;
 
 pub use direct::{AreaLightSampler, DirectSampling};
 pub use load::{load, srgb_to_linear, LoadStats};

@@ -1,6 +1,7 @@
-//! The `kiln` binary on bad flags and on outputs that would replace the user's data: each case
-//! runs in a fresh folder and must exit with code 2, print one line naming the flag (no panic),
-//! and leave the folder as it was: no output, the user's files untouched.
+//! The `kiln` binary on bad flags, on outputs that would replace the user's data, and on the
+//! hostile glTF files of `tests/data/hostile/`: each case runs in a fresh folder and must exit
+//! with code 2, print one line naming the flag or the file and what is wrong (no panic), and
+//! leave the folder as it was: no output, the user's files untouched.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -190,6 +191,38 @@ fn cases() -> Vec<Case> {
     ]
 }
 
+/// What is wrong with a run that kiln must refuse, `None` when nothing: the exit code is 2,
+/// stderr is one line that contains each of `says` and no panic, and the folder it ran in is
+/// `unchanged`. The message ends with that line.
+fn refusal_fault(
+    code: Option<i32>,
+    stderr: &str,
+    says: &[&str],
+    unchanged: bool,
+) -> Option<String> {
+    let lines: Vec<&str> = stderr.lines().collect();
+    let mut wrong = Vec::new();
+    if code != Some(2) {
+        wrong.push(format!("exit code {code:?}, not 2"));
+    }
+    if lines.len() != 1 {
+        wrong.push(format!("{} lines on stderr, not 1", lines.len()));
+    }
+    for s in says {
+        if !stderr.contains(s) {
+            wrong.push(format!("message does not say `{s}`"));
+        }
+    }
+    if stderr.contains("panicked") {
+        wrong.push("panicked".to_string());
+    }
+    if !unchanged {
+        wrong.push("the folder changed".to_string());
+    }
+    let last = lines.last().copied().unwrap_or("");
+    (!wrong.is_empty()).then(|| format!("{} ({last})", wrong.join("; ")))
+}
+
 #[test]
 fn bad_flags_exit_2_with_one_line_and_write_nothing() {
     let scene = cornell();
@@ -204,30 +237,8 @@ fn bad_flags_exit_2_with_one_line_and_write_nothing() {
             .map(|a| a.replace("{scene}", &scene))
             .collect();
         let (code, stderr) = run_kiln(&dir, &args, Duration::from_secs(10));
-        let lines: Vec<&str> = stderr.lines().collect();
-        let mut wrong = Vec::new();
-        if code != Some(2) {
-            wrong.push(format!("exit code {code:?}, not 2"));
-        }
-        if lines.len() != 1 {
-            wrong.push(format!("{} lines on stderr, not 1", lines.len()));
-        }
-        if !stderr.contains(case.flag) {
-            wrong.push(format!("message does not name {}", case.flag));
-        }
-        if stderr.contains("panicked") {
-            wrong.push("panicked".to_string());
-        }
-        if snapshot(&dir) != before {
-            wrong.push("the folder changed".to_string());
-        }
-        if !wrong.is_empty() {
-            let last = lines.last().copied().unwrap_or("");
-            failures.push(format!(
-                "`kiln {}`: {} ({last})",
-                case.args,
-                wrong.join("; ")
-            ));
+        if let Some(fault) = refusal_fault(code, &stderr, &[case.flag], snapshot(&dir) == before) {
+            failures.push(format!("`kiln {}`: {fault}", case.args));
         }
         let _ = std::fs::remove_dir_all(&dir);
     }
@@ -308,4 +319,249 @@ fn out_replaces_a_bake_and_force_replaces_anything() {
     );
     assert!(dir.join("image.png").is_file());
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every file in `tests/data/hostile/` with a fragment its one-line error must contain.
+const HOSTILE: &[(&str, &str)] = &[
+    (
+        "stride-below-element.gltf",
+        "accessors[0]: bufferViews[0] has byteStride 4",
+    ),
+    (
+        "stride-not-multiple-of-4.gltf",
+        "bufferViews[0]: byteStride 14",
+    ),
+    ("stride-too-large.gltf", "byteStride"),
+    (
+        "indices-float.gltf",
+        "indices are accessors[3], a SCALAR of FLOAT",
+    ),
+    (
+        "indices-short.gltf",
+        "indices are accessors[3], a SCALAR of SHORT",
+    ),
+    (
+        "indices-byte.gltf",
+        "indices are accessors[3], a SCALAR of BYTE",
+    ),
+    ("indices-vec3.gltf", "indices are accessors[3], a VEC3"),
+    (
+        "indices-normalized.gltf",
+        "indices are accessors[3], a normalized SCALAR",
+    ),
+    ("indices-with-stride.gltf", "which has a byteStride"),
+    (
+        "position-vec2.gltf",
+        "attribute POSITION is accessors[0], a VEC2 of FLOAT",
+    ),
+    (
+        "position-unsigned-byte.gltf",
+        "attribute POSITION is accessors[0], a VEC3 of UNSIGNED_BYTE",
+    ),
+    ("position-quantized.gltf", "KHR_mesh_quantization"),
+    (
+        "normal-short.gltf",
+        "attribute NORMAL is accessors[1], a normalized VEC3 of SHORT",
+    ),
+    (
+        "texcoord-unnormalized-byte.gltf",
+        "attribute TEXCOORD_0 is accessors[2], a VEC2 of UNSIGNED_BYTE",
+    ),
+    (
+        "texcoord-unsigned-int.gltf",
+        "attribute TEXCOORD_0 is accessors[2], a VEC2 of UNSIGNED_INT",
+    ),
+    ("normalized-float.gltf", "accessors[0]: normalized FLOAT"),
+    (
+        "attribute-counts-differ.gltf",
+        "attribute TEXCOORD_0 (accessors[2]) has 2 elements, POSITION 3",
+    ),
+    ("accessor-past-view.gltf", "accessors[0]: 4 elements"),
+    (
+        "accessor-offset-past-view.gltf",
+        "accessors[0]: 3 elements of 12 bytes at stride 12 from byte 4",
+    ),
+    ("accessor-misaligned.gltf", "accessors[3]: byteOffset 1"),
+    ("accessor-count-zero.gltf", "accessors[3]: count is 0"),
+    (
+        "accessor-count-huge.gltf",
+        "accessors[3]: 18446744073709551615 elements",
+    ),
+    (
+        "view-past-buffer.gltf",
+        "bufferViews[4] spans bytes 108..116",
+    ),
+    (
+        "buffer-without-byte-length.gltf",
+        "buffers[0]: byteLength is missing or 0",
+    ),
+    (
+        "buffer-shorter-than-byte-length.gltf",
+        "buffers[0] holds 112 bytes, fewer than its byteLength 200",
+    ),
+    ("buffer-without-uri.gltf", "buffers[0] has no uri"),
+    (
+        "buffer-dev-zero.gltf",
+        "buffers[0]: /dev/zero is not a regular file",
+    ),
+    ("buffer-folder.gltf", "is not a regular file"),
+    (
+        "buffer-larger-than-byte-length.gltf",
+        "more than the 112 it may",
+    ),
+    ("buffer-missing-file.gltf", "missing.bin does not exist"),
+    (
+        "buffer-file-scheme.gltf",
+        "buffers[0]: uri \"file:///dev/zero\" is not a relative path or a data: URI",
+    ),
+    (
+        "buffer-http-scheme.gltf",
+        "is not a relative path or a data: URI",
+    ),
+    (
+        "buffer-bad-percent-encoding.gltf",
+        "percent-decodes to bytes that are not UTF-8",
+    ),
+    (
+        "sparse-index-out-of-range.gltf",
+        "accessors[0].sparse: index 0 is 7",
+    ),
+    (
+        "sparse-indices-not-increasing.gltf",
+        "accessors[0].sparse: index 1 is 1",
+    ),
+    (
+        "sparse-count-above-count.gltf",
+        "accessors[0].sparse: count 4 is not in 1..=3",
+    ),
+    ("sparse-count-zero.gltf", "accessors[0].sparse: count 0"),
+    (
+        "sparse-indices-with-stride.gltf",
+        "which sparse storage forbids",
+    ),
+    (
+        "image-without-source.gltf",
+        "images[0] has neither a uri nor a bufferView",
+    ),
+    (
+        "image-view-without-mime-type.gltf",
+        "images[0] has a bufferView but no mimeType",
+    ),
+    (
+        "image-uri-and-view.gltf",
+        "images[0] has both a uri and a bufferView",
+    ),
+    ("image-gif-mime-type.gltf", "mimeType \"image/gif\""),
+    (
+        "image-view-not-an-image.gltf",
+        "images[0] is not a PNG or JPEG image",
+    ),
+    (
+        "image-file-not-an-image.gltf",
+        "image-file-not-an-image.gltf) is not a PNG or JPEG image",
+    ),
+    (
+        "image-dev-zero.gltf",
+        "images[0]: /dev/zero is not a regular file",
+    ),
+    (
+        "image-mime-type-mismatch.gltf",
+        "images[0] holds image/png data, but its mimeType says image/jpeg",
+    ),
+    ("image-png-bomb.gltf", "images[0]: cannot decode"),
+    ("version-1.gltf", "asset.version is \"1.0\""),
+    ("version-3.gltf", "asset.version is \"3.0\""),
+    ("min-version-2-1.gltf", "asset.minVersion is \"2.1\""),
+    (
+        "node-two-parents.gltf",
+        "nodes[0] has two parents, nodes[2] and nodes[3]: a DAG",
+    ),
+    ("node-dag-40-levels.gltf", "has two parents"),
+    (
+        "node-cycle-unreachable.gltf",
+        "the node hierarchy has a cycle",
+    ),
+    (
+        "node-cycle-from-scene.gltf",
+        "the node hierarchy has a cycle",
+    ),
+    (
+        "node-own-child.gltf",
+        "the node hierarchy has a cycle through nodes[0]",
+    ),
+    (
+        "node-child-twice.gltf",
+        "nodes[2] lists child nodes[0] twice",
+    ),
+    (
+        "scene-lists-a-child.gltf",
+        "scenes[0] lists nodes[0] as a root, but it is a child of nodes[2]",
+    ),
+    (
+        "scene-lists-a-node-twice.gltf",
+        "scenes[0] lists nodes[0] twice",
+    ),
+    (
+        "base-color-1e39.gltf",
+        "baseColorFactor[0] is inf, not a finite number",
+    ),
+    ("emissive-1e39.gltf", "emissiveFactor[0] is inf"),
+    ("emissive-strength-1e39.gltf", "emissiveStrength is inf"),
+    ("light-intensity-1e39.gltf", "lights[0].intensity is inf"),
+    (
+        "light-intensity-minus-1e39.gltf",
+        "lights[0].intensity is -inf",
+    ),
+    ("light-colour-1e39.gltf", "lights[0].color[1] is inf"),
+    ("spot-cone-1e39.gltf", "spot.outerConeAngle is inf"),
+    (
+        "camera-yfov-1e39.gltf",
+        "cameras[0].perspective.yfov is inf",
+    ),
+    ("translation-1e39.gltf", "non-finite transform"),
+    ("glb-truncated.glb", "not a glTF file"),
+];
+
+/// `kiln info` and `kiln bake` on every hostile file: exit code 2, one line naming the file
+/// and the fault, no panic, nothing written. A file in the folder without an entry in
+/// [`HOSTILE`] fails the test, so every regression file is run.
+#[test]
+fn hostile_files_exit_2_with_one_line_and_write_nothing() {
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/hostile");
+    let mut unlisted: Vec<String> = std::fs::read_dir(&folder)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|name| name.ends_with(".gltf") || name.ends_with(".glb"))
+        .filter(|name| HOSTILE.iter().all(|(file, _)| file != name))
+        .collect();
+    unlisted.sort();
+    assert!(unlisted.is_empty(), "not in HOSTILE: {unlisted:?}");
+    let mut failures = Vec::new();
+    let mut runs = 0;
+    for (i, (file, fragment)) in HOSTILE.iter().enumerate() {
+        let scene = folder.join(file).to_string_lossy().into_owned();
+        for command in ["info", "bake"] {
+            runs += 1;
+            let dir = fresh_dir(&format!("hostile-{i}-{command}"));
+            let args: Vec<String> = match command {
+                "info" => vec!["info".into(), scene.clone()],
+                _ => ["bake", &scene, "--out", "out", "--quality", "preview"]
+                    .iter()
+                    .map(|s| s.to_string())
+                    .collect(),
+            };
+            let (code, stderr) = run_kiln(&dir, &args, Duration::from_secs(10));
+            let nothing_written = snapshot(&dir).is_empty();
+            if let Some(fault) = refusal_fault(code, &stderr, &[file, fragment], nothing_written) {
+                failures.push(format!("`kiln {command} {file}`: {fault}"));
+            }
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} of {runs} runs failed:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }

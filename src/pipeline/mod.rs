@@ -25,6 +25,7 @@ use crate::lightmap::bake::{bake, BakeSettings, BakeStats, Component, Lightmap};
 use crate::lightmap::lookup::LightmapLookup;
 use crate::lightmap::quality::{MapQuality, SeamTriangle};
 use crate::lightmap::{AtlasSettings, DEFAULT_TEXELS_PER_UNIT};
+use crate::math::Rgb;
 use crate::output::{self, OutputDir, RgbaImage};
 use crate::photon::{trace_photons, PhotonSettings};
 use crate::radiosity::{FormFactorMethod, RadiositySettings, Solver};
@@ -304,9 +305,10 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
         };
         let stage = progress.stage("light map", covered);
         let counter = stage.counter();
-        let (lightmap, stats) = bake(&layout, &estimator, &bake_settings, &counter);
+        let (mut lightmap, stats) = bake(&layout, &estimator, &bake_settings, &counter);
         drop(counter);
         progress.finish(stage);
+        let non_finite = drop_non_finite(&mut lightmap, "photon", progress);
         let quality = map_quality(&scene, &scene_atlas, &layout, &lightmap, &atlas_settings);
         progress.note(&quality_line("photon", &quality));
         report["photon"] = json!({
@@ -318,16 +320,19 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
             "caustic_map_bytes": maps.caustic.memory_bytes(),
             "bake": stats,
             "indirect": opts.indirect,
+            "non_finite_texels": non_finite,
         });
         maps_written.push(("photon", lightmap));
         photon_maps = Some(maps);
     }
 
     if matches!(opts.method, Method::Radiosity | Method::Both) {
-        let (lightmap, stats, radiosity_report) =
+        let (mut lightmap, stats, radiosity_report) =
             radiosity_lightmap(&scene, &layout, opts, &bake_settings, progress)?;
+        let non_finite = drop_non_finite(&mut lightmap, "radiosity", progress);
         let quality = map_quality(&scene, &scene_atlas, &layout, &lightmap, &atlas_settings);
         report["radiosity"] = radiosity_report;
+        report["radiosity"]["non_finite_texels"] = json!(non_finite);
         report["radiosity"]["map_quality"] = json!(quality);
         report["radiosity"]["bake"] = json!(stats);
         maps_written.push(("radiosity", lightmap));
@@ -383,6 +388,30 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
         run_compare(&out, progress)?;
     }
     Ok(Baked { out, report })
+}
+
+/// Writes as black the texels of `map` whose direct or indirect irradiance or noise is not
+/// finite, with a warning, so that no output file holds NaN or Inf; returns how many there
+/// were. Loading refuses non-finite inputs, so this is the last guard, not the cure.
+fn drop_non_finite(map: &mut Lightmap, method: &str, progress: &Progress) -> usize {
+    let mut dropped = 0;
+    for ((direct, indirect), noise) in map
+        .direct
+        .iter_mut()
+        .zip(&mut map.indirect)
+        .zip(&mut map.noise)
+    {
+        if !(direct.is_finite() && indirect.is_finite() && noise.is_finite()) {
+            (*direct, *indirect, *noise) = (Rgb::BLACK, Rgb::BLACK, 0.0);
+            dropped += 1;
+        }
+    }
+    if dropped > 0 {
+        progress.note(&format!(
+            "warning: {method}: {dropped} texels had non-finite irradiance; written as black"
+        ));
+    }
+    dropped
 }
 
 /// The map-quality figures of a baked light map ([`crate::lightmap::quality`]).

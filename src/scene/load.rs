@@ -51,8 +51,10 @@ pub fn load(path: &Path) -> Result<Scene> {
             )));
         }
     }
-    let gltf::Gltf { document, mut blob } = gltf::Gltf::from_slice(&bytes)
-        .map_err(|e| bad(format!("invalid glTF: {}", describe(&e))))?;
+    validate::attribute_references(path, unvalidated.document.as_json())?;
+    let gltf::Gltf { document, mut blob } = validate::guarded(path, "validation", || {
+        gltf::Gltf::from_slice(&bytes).map_err(|e| bad(format!("invalid glTF: {}", describe(&e))))
+    })?;
     let doc = &document;
     validate::document(path, doc, bytes.starts_with(b"glTF"))?;
     validate::files(path, doc)?;

@@ -7,8 +7,10 @@
 //! bufferView and the bufferView inside its buffer, that index accessors are unsigned
 //! integers, that an image has a source. Where these fail, its readers panic (`unreachable!`,
 //! `Option::unwrap`, a slice index) or read bytes as the wrong type. Loading therefore runs in
-//! four steps, each before the reads it protects:
+//! five steps, each before the reads it protects:
 //!
+//! 0. [`attribute_references`], before the crate's own validation, which indexes `accessors`
+//!    with a primitive's POSITION index before checking it.
 //! 1. [`document`]: the JSON alone: asset.version, buffers, bufferViews, accessors (count,
 //!    alignment, stride, bounds, sparse layout), each mesh attribute's and index accessor's
 //!    type, images, and the node graph (one parent per node, no cycle, scenes list roots).
@@ -50,6 +52,31 @@ pub const MAX_IMAGE_FILE_BYTES: u64 = 256 << 20;
 /// sun's radiance is about 2·10⁷ W/(m²·sr)) and far enough below f32's 3.4·10³⁸ that powers
 /// and their sums stay finite.
 pub const MAX_RADIOMETRIC: f32 = 1e12;
+
+/// Checks that every mesh attribute names an accessor that exists (step 0 of the module doc),
+/// on the JSON as parsed, before [`gltf::Gltf::from_slice`] validates it.
+pub fn attribute_references(path: &Path, json: &gltf::json::Root) -> Result<()> {
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            if let Some(index) = prim
+                .attributes
+                .values()
+                .find(|i| i.value() >= json.accessors.len())
+            {
+                return Err(Error::input(
+                    path,
+                    format!(
+                        "meshes[{m}].primitives[{p}].attributes: accessors[{}] does not exist \
+                         (there are {})",
+                        index.value(),
+                        json.accessors.len()
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
 
 /// Checks the document's JSON (step 1 of the module doc); `glb` says whether the file is a
 /// GLB, whose first buffer may leave out its `uri`.

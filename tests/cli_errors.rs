@@ -324,6 +324,10 @@ fn out_replaces_a_bake_and_force_replaces_anything() {
 /// Every file in `tests/data/hostile/` with a fragment its one-line error must contain.
 const HOSTILE: &[(&str, &str)] = &[
     (
+        "sparse-without-view-2-31-elements.gltf",
+        "accessors[4]: 2147483648 elements without a bufferView",
+    ),
+    (
         "attribute-accessor-missing.gltf",
         "meshes[0].primitives[0].attributes: accessors[7] does not exist",
     ),

@@ -47,6 +47,11 @@ use std::sync::Once;
 /// check a file against.
 pub const MAX_IMAGE_FILE_BYTES: u64 = 256 << 20;
 
+/// The most elements an accessor without a bufferView may have (2²⁴): its elements are zeros
+/// (but for its sparse values) that take no bytes in the file, so nothing else bounds the memory
+/// reading them takes (at 16 bytes an element, 256 MiB).
+pub const MAX_UNBACKED_ELEMENTS: usize = 1 << 24;
+
 /// The largest light intensity (W/sr), directional irradiance (W/m²) or emissive strength
 /// (W/(m²·sr)) kiln takes; larger values are clamped. Far above any physical source (the
 /// sun's radiance is about 2·10⁷ W/(m²·sr)) and far enough below f32's 3.4·10³⁸ that powers
@@ -252,6 +257,12 @@ fn check_accessor(path: &Path, accessor: &gltf::Accessor) -> Result<()> {
         return bad(format!(
             ": normalized {} (only 8- and 16-bit integers can be)",
             component_name(data_type)
+        ));
+    }
+    if accessor.view().is_none() && count > MAX_UNBACKED_ELEMENTS {
+        return bad(format!(
+            ": {count} elements without a bufferView (zeros that the file does not hold); \
+             kiln reads at most {MAX_UNBACKED_ELEMENTS}"
         ));
     }
     if let Some(view) = accessor.view() {

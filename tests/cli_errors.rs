@@ -324,6 +324,10 @@ fn out_replaces_a_bake_and_force_replaces_anything() {
 /// Every file in `tests/data/hostile/` with a fragment its one-line error must contain.
 const HOSTILE: &[(&str, &str)] = &[
     (
+        "id-beyond-u32.gltf",
+        "bufferViews[0].buffer is 4294967296, beyond the largest glTF id",
+    ),
+    (
         "sparse-without-view-2-31-elements.gltf",
         "accessors[4]: 2147483648 elements without a bufferView",
     ),

@@ -51,6 +51,13 @@ pub fn load(path: &Path) -> Result<Scene> {
             )));
         }
     }
+    let json_bytes = match gltf::Glb::from_slice(&bytes) {
+        Ok(glb) => glb.json,
+        Err(_) => std::borrow::Cow::Borrowed(&bytes[..]),
+    };
+    let json: serde_json::Value =
+        serde_json::from_slice(&json_bytes).map_err(|e| bad(format!("not a glTF file: {e}")))?;
+    validate::id_sizes(path, &json)?;
     validate::attribute_references(path, unvalidated.document.as_json())?;
     let gltf::Gltf { document, mut blob } = validate::guarded(path, "validation", || {
         gltf::Gltf::from_slice(&bytes).map_err(|e| bad(format!("invalid glTF: {}", describe(&e))))

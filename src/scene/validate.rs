@@ -9,8 +9,9 @@
 //! `Option::unwrap`, a slice index) or read bytes as the wrong type. Loading therefore runs in
 //! five steps, each before the reads it protects:
 //!
-//! 0. [`attribute_references`], before the crate's own validation, which indexes `accessors`
-//!    with a primitive's POSITION index before checking it.
+//! 0. [`id_sizes`] and [`attribute_references`], before the crate parses ids (it keeps their
+//!    low 32 bits) and validates (it indexes `accessors` with a primitive's POSITION index
+//!    before checking it).
 //! 1. [`document`]: the JSON alone: asset.version, buffers, bufferViews, accessors (count,
 //!    alignment, stride, bounds, sparse layout), each mesh attribute's and index accessor's
 //!    type, images, and the node graph (one parent per node, no cycle, scenes list roots).
@@ -57,6 +58,81 @@ pub const MAX_UNBACKED_ELEMENTS: usize = 1 << 24;
 /// sun's radiance is about 2·10⁷ W/(m²·sr)) and far enough below f32's 3.4·10³⁸ that powers
 /// and their sums stay finite.
 pub const MAX_RADIOMETRIC: f32 = 1e12;
+
+/// The JSON keys whose values are glTF ids (indices into a top-level array), alone or in an
+/// array; the values of `attributes` and of morph targets are ids too.
+const ID_KEYS: &[&str] = &[
+    "buffer",
+    "bufferView",
+    "camera",
+    "children",
+    "index",
+    "indices",
+    "input",
+    "inverseBindMatrices",
+    "joints",
+    "light",
+    "material",
+    "mesh",
+    "node",
+    "nodes",
+    "output",
+    "sampler",
+    "scene",
+    "skeleton",
+    "skin",
+    "source",
+];
+
+/// Checks that no glTF id is 2³² or more (step 0 of the module doc): the crate reads ids as
+/// `u32` and keeps the low 32 bits, so `2^32 + 1` would name object 1. `json` is the file's
+/// JSON as written; `extras` are the user's and are not read.
+pub fn id_sizes(path: &Path, json: &serde_json::Value) -> Result<()> {
+    /// `id`: a number here is an id; `id_map`: this object's values (or, in an array, its
+    /// objects' values) are ids.
+    fn walk(value: &serde_json::Value, at: &mut String, id: bool, id_map: bool) -> Option<String> {
+        let child = |at: &mut String, step: String, v, id, id_map| {
+            let len = at.len();
+            at.push_str(&step);
+            let found = walk(v, at, id, id_map);
+            at.truncate(len);
+            found
+        };
+        match value {
+            serde_json::Value::Number(n)
+                if id && n.as_u64().is_some_and(|i| i > u32::MAX as u64) =>
+            {
+                Some(format!(
+                    "{at} is {n}, beyond the largest glTF id ({})",
+                    u32::MAX
+                ))
+            }
+            serde_json::Value::Array(items) => items
+                .iter()
+                .enumerate()
+                .find_map(|(i, v)| child(at, format!("[{i}]"), v, id, id_map)),
+            serde_json::Value::Object(map) => {
+                map.iter()
+                    .filter(|(k, _)| *k != "extras")
+                    .find_map(|(k, v)| {
+                        let id = id_map || ID_KEYS.contains(&k.as_str());
+                        child(
+                            at,
+                            format!(".{k}"),
+                            v,
+                            id,
+                            k == "attributes" || k == "targets",
+                        )
+                    })
+            }
+            _ => None,
+        }
+    }
+    match walk(json, &mut String::new(), false, false) {
+        Some(m) => Err(Error::input(path, m.trim_start_matches('.').to_string())),
+        None => Ok(()),
+    }
+}
 
 /// Checks that every mesh attribute names an accessor that exists (step 0 of the module doc),
 /// on the JSON as parsed, before [`gltf::Gltf::from_slice`] validates it.

@@ -162,12 +162,13 @@ impl PrecomputedIrradiance {
         // it, and its dominant axis e has m·e ≥ 1/√3: so only facings with n·e above the
         // difference can hold a match.
         let reach = 1.0 / 3f32.sqrt() - (2.0 * (1.0 - self.min_normal_cos)).max(0.0).sqrt();
+        let own = facing_of(n);
         let mut best: Option<(f32, &PrecomputedPoint)> = None;
         for (f, facing) in self.facings.iter().enumerate() {
             let Some(tree) = &facing.tree else {
                 continue;
             };
-            if f != facing_of(n) && n.dot(facing_axis(f)) < reach {
+            if f != own && n.dot(facing_axis(f)) < reach {
                 continue;
             }
             let nearest = tree

@@ -613,7 +613,7 @@ impl Document {
             BufferSource::DataUri => {
                 let uri = format!(
                     "data:application/octet-stream;base64,{}",
-                    kiln::output::base64::encode(&self.bin)
+                    base64::encode(&self.bin)
                 );
                 buffer.insert("uri".into(), json!(uri));
             }

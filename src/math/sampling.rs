@@ -149,6 +149,18 @@ pub fn r2(index: u32, shift: Vec2) -> Vec2 {
     Vec2::new(fract32(x + shift.x), fract32(y + shift.y))
 }
 
+/// The digits of `i` in base `base` mirrored about the radix point: Σ dₖ·base^−(k+1).
+pub fn radical_inverse(base: u64, mut i: u64) -> f64 {
+    let inv = 1.0 / base as f64;
+    let (mut reversed, mut scale) = (0.0f64, inv);
+    while i > 0 {
+        reversed += (i % base) as f64 * scale;
+        i /= base;
+        scale *= inv;
+    }
+    reversed
+}
+
 /// `x.fract()` for −1 < x < 2⁶⁴, bit for bit, without the libm `trunc` call that baseline
 /// x86-64 (no SSE4.1) makes for it: the sequences below call it on every sample.
 pub fn fract64(x: f64) -> f64 {

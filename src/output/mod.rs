@@ -27,7 +27,6 @@
 //! output as it was.
 
 mod accessor;
-pub mod base64;
 mod difference;
 mod dir;
 mod exr;

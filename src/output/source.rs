@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 
-use super::{base64, OutputError};
+use super::OutputError;
 
 /// A source asset: its JSON, untouched, and the bytes of each of its buffers.
 pub(super) struct SourceGltf {
@@ -89,7 +89,7 @@ impl SourceGltf {
                 Some(mime) => (
                     mime,
                     base64::decode(data)
-                        .ok_or_else(|| self.invalid("a data URI has invalid base64".to_owned()))?,
+                        .map_err(|e| self.invalid(format!("a data URI has invalid base64: {e}")))?,
                 ),
                 None => (header, percent_decode(data)),
             };

@@ -26,11 +26,13 @@
 //! 500 000 photons; global estimates k = 100, Epanechnikov kernel; caustic estimates k = 50,
 //! cone kernel; max radius adaptive ([`EstimateSettings::adaptive`]); normal cosine ≥ 0.9.
 
+mod emission;
 mod gather;
 mod map;
 mod storage;
 mod trace;
 
+pub use emission::{EmissionSequence, EMISSION_DIMS};
 pub use gather::{Gathered, PrecomputedIrradiance};
 pub use map::{EstimateSettings, Kernel, PhotonMap, PhotonPaths};
 pub use storage::{OctUnit, PackedRgb, Photon, CAUSTIC, DIRECT};

@@ -1,11 +1,12 @@
 //! Photon emission and tracing: photons leave the lights in proportion to power, bounce
 //! through the scene and are stored wherever they arrive at a diffuse surface.
 
+use super::emission::EmissionSequence;
 use super::storage::{Photon, CAUSTIC, DIRECT};
 use super::{PhotonMap, PhotonMaps, TraceStats};
 use crate::geometry::Ray;
 use crate::material::{Lobe, Material, Transport};
-use crate::math::rng::{mix64, Domain};
+use crate::math::rng::Domain;
 use crate::math::{sampling, Rgb, Rng};
 use crate::scene::Scene;
 use glam::Vec2;
@@ -39,9 +40,6 @@ impl Default for PhotonSettings {
 
 /// Photons traced per work item: large enough to amortise scheduling, small enough to balance.
 const CHUNK: u64 = 4096;
-
-/// Dimensions of the emission sequence: light choice, position (2), direction (2).
-const EMISSION_DIMS: usize = 5;
 
 /// Traces `settings.photons` photons through `scene` and builds the global and caustic maps.
 /// `progress` is called, from any thread, with the number of photons each finished batch held.
@@ -270,107 +268,6 @@ impl Tracer<'_> {
                 return;
             }
             ray = Ray::new(hit.position.spawn_origin(ng, sample.wi), sample.wi);
-        }
-    }
-}
-
-/// The Halton sequence in bases 2, 3, 5, 7, 11, rotated by a seed-dependent shift (mod 1):
-/// point `i` gives photon `i` its light choice, position and direction, so every light's
-/// photons are spread evenly over its surface and directions.
-///
-/// Halton rather than a Kronecker (R₅) sequence: the position pair must be even in two
-/// dimensions on its own, at the scale of a photon-map estimate. The R₅ sequence's projection
-/// onto its second and third dimensions puts 400 000 photons on lines about 1/200 of the light's
-/// extent apart with empty bands between, so a 50-photon caustic estimate under a glass slab
-/// lit by a directional light swung between 0.1 and 2.5 times the true irradiance. Halton's
-/// pairs (3, 5) and (7, 11) have no such bands.
-struct EmissionSequence {
-    shift: [f64; EMISSION_DIMS],
-}
-
-/// The first five primes: one radical-inverse base per dimension.
-const BASES: [u64; EMISSION_DIMS] = [2, 3, 5, 7, 11];
-
-impl EmissionSequence {
-    fn new(seed: u64) -> EmissionSequence {
-        let key = mix64(seed ^ 0x0005_eed0_f5e9);
-        let shift = std::array::from_fn(|j| {
-            (mix64(key.wrapping_add(j as u64 + 1)) >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-        });
-        EmissionSequence { shift }
-    }
-
-    /// Point `i` in [0,1)⁵.
-    fn point(&self, i: u64) -> [f32; EMISSION_DIMS] {
-        std::array::from_fn(|j| {
-            let x = sampling::fract64(radical_inverse(BASES[j], i) + self.shift[j]);
-            (x as f32).min(sampling::ONE_MINUS_EPSILON)
-        })
-    }
-}
-
-/// The digits of `i` in base `base` mirrored about the radix point: Σ dₖ·base^−(k+1).
-fn radical_inverse(base: u64, mut i: u64) -> f64 {
-    let inv = 1.0 / base as f64;
-    let (mut reversed, mut scale) = (0.0f64, inv);
-    while i > 0 {
-        reversed += (i % base) as f64 * scale;
-        i /= base;
-        scale *= inv;
-    }
-    reversed
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// The position pair alone is even at a fine scale: every cell of a 32×32 grid over
-    /// dimensions 1 and 2 holds its 64 of 2¹⁶ points to within half (a Kronecker sequence's
-    /// banded projection leaves cells empty).
-    #[test]
-    fn emission_positions_have_no_bands() {
-        let s = EmissionSequence::new(3);
-        let (n, cells) = (1u64 << 16, 32usize);
-        let mut counts = vec![0u32; cells * cells];
-        for i in 0..n {
-            let p = s.point(i);
-            let (x, y) = (
-                (p[1] * cells as f32) as usize,
-                (p[2] * cells as f32) as usize,
-            );
-            counts[y * cells + x] += 1;
-        }
-        let expected = n as f64 / (cells * cells) as f64;
-        assert!(
-            counts
-                .iter()
-                .all(|&c| (c as f64 - expected).abs() < 0.5 * expected),
-            "{counts:?}"
-        );
-    }
-
-    #[test]
-    fn radical_inverse_mirrors_digits() {
-        assert_eq!(radical_inverse(2, 0b1011), 0.8125);
-        assert!((radical_inverse(3, 5) - 7.0 / 9.0).abs() < 1e-15);
-    }
-
-    /// The sequence fills [0,1)⁵ evenly: every one of the 2⁵ half-boxes gets its share of
-    /// 2¹⁵ points within a low-discrepancy margin.
-    #[test]
-    fn emission_sequence_is_even() {
-        let s = EmissionSequence::new(7);
-        let n = 1u64 << 15;
-        let mut counts = [0u32; 32];
-        for i in 0..n {
-            let p = s.point(i);
-            let cell = (0..EMISSION_DIMS).fold(0, |c, j| c * 2 + (p[j] >= 0.5) as usize);
-            counts[cell] += 1;
-        }
-        let expected = n as f64 / 32.0;
-        for c in counts {
-            assert!((c as f64 - expected).abs() < 0.02 * expected, "{counts:?}");
         }
     }
 }

@@ -129,6 +129,12 @@ impl Hemicube {
         self.delta.len()
     }
 
+    /// ΔF per cell: the top face (N × N, row-major), then the four side faces (N × N/2 each,
+    /// rows upward from the base).
+    pub fn delta(&self) -> &[f32] {
+        &self.delta
+    }
+
     /// Sum of all delta form factors (1 up to rounding).
     pub fn delta_sum(&self) -> f64 {
         self.delta.iter().map(|&d| d as f64).sum()
@@ -525,32 +531,4 @@ fn ceil_index(x: f32) -> usize {
 #[inline(always)]
 fn floor_index(x: f32) -> usize {
     (x as i32).max(0) as usize
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn delta_form_factors_sum_to_one_and_match_the_textbook() {
-        let n = 64;
-        let cube = Hemicube::new(n);
-        assert!(
-            (cube.delta_sum() - 1.0).abs() < 1e-5,
-            "{}",
-            cube.delta_sum()
-        );
-        let h = 2.0 / n as f64;
-        // Top face centre-ish cell and a side cell against the small-cell formulas.
-        let (c, r) = (40, 20);
-        let (x, y) = (-1.0 + (c as f64 + 0.5) * h, -1.0 + (r as f64 + 0.5) * h);
-        let top = h * h / (std::f64::consts::PI * (x * x + y * y + 1.0).powi(2));
-        let got = cube.delta[r * n + c] as f64;
-        assert!((got - top).abs() < 1e-3 * top, "{got} vs {top}");
-        let (c, r) = (10, 5);
-        let (yy, zz) = (-1.0 + (c as f64 + 0.5) * h, (r as f64 + 0.5) * h);
-        let side = zz * h * h / (std::f64::consts::PI * (yy * yy + zz * zz + 1.0).powi(2));
-        let got = cube.delta[n * n + r * n + c] as f64;
-        assert!((got - side).abs() < 1e-2 * side, "{got} vs {side}");
-    }
 }

@@ -102,6 +102,11 @@ pub fn sub_triangle(k: u32, n: u32) -> [(u32, u32); 3] {
     }
 }
 
+/// Grid vertices of an n-subdivided triangle before row j (row j holds n + 1 − j vertices).
+pub fn grid_row_start(j: u32, n: u32) -> u32 {
+    j * (n + 1) - j * j.saturating_sub(1) / 2
+}
+
 /// Index of sub-triangle containing grid cell (i, j), upward or downward.
 pub fn sub_triangle_index(i: u32, j: u32, downward: bool, n: u32) -> u32 {
     // Rows before j: Σ_{r<j} (2(n − r) − 1) = j(2n − j).
@@ -248,28 +253,5 @@ fn make_patch(scene: &Scene, id: u32, tri: &Triangle, n: u32, k: u32, side: Side
         triangle: id,
         side,
         has_twin: material.double_sided,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn sub_triangles_tile_the_grid() {
-        for n in 1..6 {
-            let mut area2 = 0;
-            for k in 0..n * n {
-                let [p, q, r] = sub_triangle(k, n);
-                let cross = (q.0 as i64 - p.0 as i64) * (r.1 as i64 - p.1 as i64)
-                    - (q.1 as i64 - p.1 as i64) * (r.0 as i64 - p.0 as i64);
-                assert_eq!(cross, 1, "n={n} k={k} not counter-clockwise unit");
-                area2 += cross;
-                let (i, j) = (p.0.min(r.0), p.1.min(q.1));
-                let downward = p.0 > r.0;
-                assert_eq!(sub_triangle_index(i, j, downward, n), k);
-            }
-            assert_eq!(area2, (n * n) as i64);
-        }
     }
 }

@@ -96,38 +96,9 @@ impl FormFactors for RayCastFormFactors<'_> {
 
 /// True when some point of `shooter` lies in front of `receiver`'s face (for a triangle: some
 /// corner does).
-fn facing_any(shooter: &Patch, receiver: &Patch) -> bool {
+pub fn facing_any(shooter: &Patch, receiver: &Patch) -> bool {
     shooter
         .corners
         .iter()
         .any(|&c| receiver.normal.dot(c - receiver.centroid) > 0.0)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::radiosity::patches::Side;
-    use glam::Vec3;
-
-    #[test]
-    fn facing_any_sees_corners() {
-        let p = |z: f32, n: Vec3| Patch {
-            corners: [
-                Vec3::new(0.0, 0.0, z),
-                Vec3::new(1.0, 0.0, z),
-                Vec3::new(0.0, 1.0, z),
-            ],
-            region: [Vec2::ZERO; 3],
-            area: 0.5,
-            normal: n,
-            centroid: Vec3::new(1.0 / 3.0, 1.0 / 3.0, z),
-            albedo: crate::math::Rgb::BLACK,
-            emission: crate::math::Rgb::BLACK,
-            triangle: 0,
-            side: Side::Front,
-            has_twin: false,
-        };
-        assert!(facing_any(&p(1.0, -Vec3::Z), &p(0.0, Vec3::Z)));
-        assert!(!facing_any(&p(-1.0, -Vec3::Z), &p(0.0, Vec3::Z)));
-    }
 }

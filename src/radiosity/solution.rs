@@ -6,7 +6,7 @@
 //! is continuous across the edges of a subdivided quad — and a point is interpolated
 //! barycentrically between the three vertices of its sub-triangle.
 
-use super::patches::{PatchSet, Side};
+use super::patches::{grid_row_start, PatchSet, Side};
 use super::RadiosityStats;
 use crate::math::Rgb;
 use crate::scene::Scene;
@@ -56,11 +56,6 @@ pub struct RadiositySolution {
     vertices: Vec<Irradiance>,
 }
 
-/// Grid vertices of an n-subdivided triangle before row j.
-fn row_start(j: u32, n: u32) -> u32 {
-    j * (n + 1) - j * j.saturating_sub(1) / 2
-}
-
 impl RadiositySolution {
     pub(super) fn new(
         scene: &Scene,
@@ -104,8 +99,8 @@ impl RadiositySolution {
                 debug_assert!(patch.side == Side::Front);
                 let value = patch_irradiance[patch_id].scaled(patch.area);
                 for corner in super::patches::sub_triangle(k, n) {
-                    let v =
-                        grid_vertex[(grid_start[t] + row_start(corner.1, n) + corner.0) as usize];
+                    let v = grid_vertex
+                        [(grid_start[t] + grid_row_start(corner.1, n) + corner.0) as usize];
                     let s = &mut sums[v as usize];
                     s.0 = s.0.add(value);
                     s.1 += patch.area;
@@ -156,7 +151,7 @@ impl RadiositySolution {
         let start = self.grid_start[triangle as usize];
         let mut out = Irradiance::default();
         for ((ci, cj), w) in corners_weights {
-            let v = self.grid_vertex[(start + row_start(cj, n) + ci) as usize];
+            let v = self.grid_vertex[(start + grid_row_start(cj, n) + ci) as usize];
             out = out.add(self.vertices[v as usize].scaled(w));
         }
         Some(out)
@@ -167,22 +162,5 @@ impl RadiositySolution {
     pub fn patch_irradiance_at(&self, triangle: u32, b1: f32, b2: f32) -> Option<Irradiance> {
         let k = self.patches.front_patch_at(triangle, b1, b2)?;
         Some(self.patch_irradiance[k as usize])
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::row_start;
-
-    #[test]
-    fn grid_rows_are_contiguous() {
-        for n in 1..8 {
-            let mut next = 0;
-            for j in 0..=n {
-                assert_eq!(row_start(j, n), next);
-                next += n + 1 - j;
-            }
-            assert_eq!(next, (n + 1) * (n + 2) / 2);
-        }
     }
 }

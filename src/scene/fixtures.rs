@@ -26,7 +26,6 @@
 
 use crate::error::{Error, Result};
 use crate::math::{Frame, Rgb};
-use crate::output::base64;
 use crate::scene::{Camera, Scene};
 use glam::{Mat3, Quat, Vec3};
 use serde_json::{json, Value};

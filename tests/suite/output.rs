@@ -488,7 +488,7 @@ fn write_fixture(dir: &Path) -> Fixture {
         "accessors": accessors,
         "bufferViews": views,
         "buffers": [
-            { "byteLength": b0.bytes.len(), "uri": format!("data:application/octet-stream;base64,{}", kiln::output::base64::encode(&b0.bytes)) },
+            { "byteLength": b0.bytes.len(), "uri": format!("data:application/octet-stream;base64,{}", base64::encode(&b0.bytes)) },
             { "byteLength": b1.bytes.len(), "uri": "scene.bin" },
         ],
     });

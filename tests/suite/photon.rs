@@ -540,3 +540,94 @@ fn estimate_matches_brute_force() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// The pieces: photon storage and the emission sequence.
+
+#[test]
+fn photon_is_32_bytes() {
+    assert_eq!(std::mem::size_of::<Photon>(), 32);
+}
+
+#[test]
+fn flux_round_trips_to_16_bits() {
+    use kiln::photon::PackedRgb;
+    for &c in &[
+        Rgb::new(1.0, 0.5, 0.25),
+        Rgb::new(3.1e-9, 7.7e-9, 0.0),
+        Rgb::new(1.0e6, 2.0, 4.5e5),
+        Rgb::splat(f32::MIN_POSITIVE),
+    ] {
+        let back = PackedRgb::pack(c).unpack();
+        let tol = c.max_component() * 2f32.powi(-16);
+        for (a, b) in back.to_array().into_iter().zip(c.to_array()) {
+            assert!((a - b).abs() <= tol, "{c:?} -> {back:?}");
+        }
+    }
+    assert_eq!(PackedRgb::pack(Rgb::BLACK).unpack(), Rgb::BLACK);
+}
+
+#[test]
+fn directions_round_trip() {
+    use kiln::photon::OctUnit;
+    let mut rng = Rng::new(1, Domain::Test, 0);
+    for _ in 0..10_000 {
+        let d = kiln::math::sampling::uniform_sphere(rng.next_vec2());
+        let back = OctUnit::pack(d).unpack();
+        // 16 bits per octahedral coordinate with plain rounding: Cigolle et al. (2014) measure
+        // a worst angular error under 1e-4 rad (0.005°) for 2×16-bit octahedral vectors.
+        // (1 − cos of that is below f32's resolution near 1, so the angle is measured through
+        // the cross product.)
+        assert!(
+            back.dot(d) > 0.0 && back.cross(d).length() < 1e-4,
+            "{d} -> {back}"
+        );
+    }
+    for d in [Vec3::X, -Vec3::X, Vec3::Y, -Vec3::Y, Vec3::Z, -Vec3::Z] {
+        assert!(OctUnit::pack(d).unpack().cross(d).length() < 1e-4);
+    }
+}
+
+/// The position pair alone is even at a fine scale: every cell of a 32×32 grid over
+/// dimensions 1 and 2 holds its 64 of 2¹⁶ points to within half (a Kronecker sequence's
+/// banded projection leaves cells empty).
+#[test]
+fn emission_positions_have_no_bands() {
+    let s = kiln::photon::EmissionSequence::new(3);
+    let (n, cells) = (1u64 << 16, 32usize);
+    let mut counts = vec![0u32; cells * cells];
+    for i in 0..n {
+        let p = s.point(i);
+        let (x, y) = (
+            (p[1] * cells as f32) as usize,
+            (p[2] * cells as f32) as usize,
+        );
+        counts[y * cells + x] += 1;
+    }
+    let expected = n as f64 / (cells * cells) as f64;
+    assert!(
+        counts
+            .iter()
+            .all(|&c| (c as f64 - expected).abs() < 0.5 * expected),
+        "{counts:?}"
+    );
+}
+
+/// The sequence fills [0,1)⁵ evenly: every one of the 2⁵ half-boxes gets its share of 2¹⁵
+/// points within a low-discrepancy margin.
+#[test]
+fn emission_sequence_is_even() {
+    use kiln::photon::{EmissionSequence, EMISSION_DIMS};
+    let s = EmissionSequence::new(7);
+    let n = 1u64 << 15;
+    let mut counts = [0u32; 32];
+    for i in 0..n {
+        let p = s.point(i);
+        let cell = (0..EMISSION_DIMS).fold(0, |c, j| c * 2 + (p[j] >= 0.5) as usize);
+        counts[cell] += 1;
+    }
+    let expected = n as f64 / 32.0;
+    for c in counts {
+        assert!((c as f64 - expected).abs() < 0.02 * expected, "{counts:?}");
+    }
+}

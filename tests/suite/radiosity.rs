@@ -559,3 +559,82 @@ fn a_bake_uses_the_chosen_form_factors_and_solver() {
     assert!(out.join("radiosity/total.exr").is_file());
     std::fs::remove_dir_all(&out).unwrap();
 }
+
+// ---------------------------------------------------------------------------------------------
+// The pieces: the sub-triangle grid, the hemicube's cells, the facing test.
+
+#[test]
+fn sub_triangles_tile_the_grid() {
+    use kiln::radiosity::patches::{grid_row_start, sub_triangle, sub_triangle_index};
+    for n in 1..6 {
+        let mut area2 = 0;
+        for k in 0..n * n {
+            let [p, q, r] = sub_triangle(k, n);
+            let cross = (q.0 as i64 - p.0 as i64) * (r.1 as i64 - p.1 as i64)
+                - (q.1 as i64 - p.1 as i64) * (r.0 as i64 - p.0 as i64);
+            assert_eq!(cross, 1, "n={n} k={k} not counter-clockwise unit");
+            area2 += cross;
+            let (i, j) = (p.0.min(r.0), p.1.min(q.1));
+            let downward = p.0 > r.0;
+            assert_eq!(sub_triangle_index(i, j, downward, n), k);
+        }
+        assert_eq!(area2, (n * n) as i64);
+    }
+    // Row j of the vertex grid holds n + 1 − j vertices, rows stored one after another.
+    for n in 1..8 {
+        let mut next = 0;
+        for j in 0..=n {
+            assert_eq!(grid_row_start(j, n), next);
+            next += n + 1 - j;
+        }
+        assert_eq!(next, (n + 1) * (n + 2) / 2);
+    }
+}
+
+#[test]
+fn delta_form_factors_sum_to_one_and_match_the_textbook() {
+    let n = 64;
+    let cube = kiln::radiosity::Hemicube::new(n);
+    assert!(
+        (cube.delta_sum() - 1.0).abs() < 1e-5,
+        "{}",
+        cube.delta_sum()
+    );
+    let h = 2.0 / n as f64;
+    // A top-face cell and a side cell against the small-cell formulas.
+    let (c, r) = (40, 20);
+    let (x, y) = (-1.0 + (c as f64 + 0.5) * h, -1.0 + (r as f64 + 0.5) * h);
+    let top = h * h / (PI * (x * x + y * y + 1.0).powi(2));
+    let got = cube.delta()[r * n + c] as f64;
+    assert!((got - top).abs() < 1e-3 * top, "{got} vs {top}");
+    let (c, r) = (10, 5);
+    let (yy, zz) = (-1.0 + (c as f64 + 0.5) * h, (r as f64 + 0.5) * h);
+    let side = zz * h * h / (PI * (yy * yy + zz * zz + 1.0).powi(2));
+    let got = cube.delta()[n * n + r * n + c] as f64;
+    assert!((got - side).abs() < 1e-2 * side, "{got} vs {side}");
+}
+
+#[test]
+fn facing_any_sees_corners() {
+    use glam::Vec2;
+    use kiln::radiosity::raycast::facing_any;
+    use kiln::radiosity::{Patch, Side};
+    let p = |z: f32, n: Vec3| Patch {
+        corners: [
+            Vec3::new(0.0, 0.0, z),
+            Vec3::new(1.0, 0.0, z),
+            Vec3::new(0.0, 1.0, z),
+        ],
+        region: [Vec2::ZERO; 3],
+        area: 0.5,
+        normal: n,
+        centroid: Vec3::new(1.0 / 3.0, 1.0 / 3.0, z),
+        albedo: Rgb::BLACK,
+        emission: Rgb::BLACK,
+        triangle: 0,
+        side: Side::Front,
+        has_twin: false,
+    };
+    assert!(facing_any(&p(1.0, -Vec3::Z), &p(0.0, Vec3::Z)));
+    assert!(!facing_any(&p(-1.0, -Vec3::Z), &p(0.0, Vec3::Z)));
+}

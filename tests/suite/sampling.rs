@@ -159,3 +159,10 @@ fn permute_is_a_permutation_that_depends_on_the_seed() {
         }
     }
 }
+
+#[test]
+fn radical_inverse_mirrors_digits() {
+    use kiln::math::sampling::radical_inverse;
+    assert_eq!(radical_inverse(2, 0b1011), 0.8125);
+    assert!((radical_inverse(3, 5) - 7.0 / 9.0).abs() < 1e-15);
+}

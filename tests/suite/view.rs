@@ -411,7 +411,7 @@ fn three_js_matches_kiln_render_on_the_cornell_box() {
     );
     let raw: serde_json::Value =
         serde_json::from_slice(&std::fs::read(&raw).unwrap()).expect("render.mjs --raw JSON");
-    let bytes = kiln::output::base64::decode(raw["data"].as_str().unwrap()).unwrap();
+    let bytes = base64::decode(raw["data"].as_str().unwrap()).unwrap();
     let browser: Vec<f32> = bytes
         .chunks_exact(4)
         .map(|b| f32::from_le_bytes(b.try_into().unwrap()))

@@ -1,6 +1,7 @@
 //! The `kiln` command line: parses arguments, runs the pipeline, prints errors on one line.
 
 use clap::{Parser, Subcommand};
+use kiln::output::LightmapEncoding;
 use kiln::pipeline::{
     self, BakeOptions, CameraChoice, Method, PhotonIndirect, Progress, Quality, RenderIndirect,
     RenderOptions,
@@ -160,6 +161,30 @@ struct BakeArgs {
     /// Indirect light: final gathering, or the photon density estimate (fast preview).
     #[arg(long, value_enum, default_value_t = PhotonIndirect::Gather)]
     indirect: PhotonIndirect,
+    /// How scene.glb stores the light maps: dithered sRGB (any engine), or RGBM (8 bits of
+    /// precision over a 255× wider range; needs a decoder that multiplies by alpha, such as
+    /// viewer/moz-lightmap.js).
+    #[arg(long, value_enum, default_value_t = GlbEncoding::Srgb8)]
+    glb_encoding: GlbEncoding,
+    /// Print the report (what report.json holds) to stdout when the bake is done.
+    #[arg(long)]
+    json: bool,
+}
+
+/// `--glb-encoding`: the command line's names for [`LightmapEncoding`].
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum GlbEncoding {
+    Srgb8,
+    Rgbm,
+}
+
+impl From<GlbEncoding> for LightmapEncoding {
+    fn from(e: GlbEncoding) -> LightmapEncoding {
+        match e {
+            GlbEncoding::Srgb8 => LightmapEncoding::Srgb8,
+            GlbEncoding::Rgbm => LightmapEncoding::Rgbm,
+        }
+    }
 }
 
 /// A count such as `--photons`: an integer, or a whole number in scientific notation (`1e6`).
@@ -249,11 +274,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 tolerance: args.tolerance,
                 ambient: args.ambient,
                 force: args.force,
+                glb_encoding: args.glb_encoding.into(),
                 ..BakeOptions::new(args.scene)
             };
             opts.validate()?;
             let mut progress = Progress::new(cli.quiet);
             let baked = pipeline::run_bake(&opts, &mut progress)?;
+            if args.json {
+                println!("{}", serde_json::to_string_pretty(&baked.report)?);
+            }
             if !cli.quiet {
                 eprintln!(
                     "baked {} in {:.2} s -> {}",

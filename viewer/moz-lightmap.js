@@ -16,6 +16,15 @@
  * surface, and a Lambertian surface sends out albedo·E/π, the same convention as kiln's baker.
  * The light map carries all the diffuse light, direct included: add no three.js lights.
  *
+ * Encodings (the texture's `extras.kiln.transfer`, `kiln bake --glb-encoding`):
+ *
+ *   "sRGB" (default): E = decode_sRGB(rgb) * intensity, three.js's own light-map formula.
+ *   "RGBM": E = decode_sRGB(rgb) * alpha * intensity. The plugin marks such a texture
+ *           (`texture.userData.kilnTransfer = 'RGBM'`) and patches the light-map line of the
+ *           shader of every light-mapped material (`onBeforeCompile`), for whatever material
+ *           holds the texture at compile time; set `material.needsUpdate = true` after
+ *           swapping `lightMap` between encodings.
+ *
  * Usage:
  *
  *     import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
@@ -49,9 +58,58 @@
  *     them); unlit surfaces ignore light maps anyway.
  */
 
-import { Material, MeshLambertMaterial, MeshStandardMaterial, SRGBColorSpace } from 'three';
+import { Material, MeshLambertMaterial, MeshStandardMaterial, SRGBColorSpace, ShaderChunk } from 'three';
 
 export const MOZ_LIGHTMAP = 'MOZ_lightmap';
+
+/** three.js's light-map line, and the same line decoding RGBM (rgb × alpha). */
+const LIGHTMAP_LINE = 'vec3 lightMapIrradiance = lightMapTexel.rgb * lightMapIntensity;';
+const RGBM_LINE = 'vec3 lightMapIrradiance = lightMapTexel.rgb * lightMapTexel.a * lightMapIntensity;';
+
+/** Whether `material`'s current light map is RGBM-encoded (marked by the plugin). */
+function hasRgbmLightMap( material ) {
+
+	return material.lightMap?.userData?.kilnTransfer === 'RGBM';
+
+}
+
+/**
+ * Makes `material` decode an RGBM light map (rgb × alpha × intensity) whenever the light map
+ * it holds at compile time is marked RGBM; other light maps compile as three.js's own.
+ *
+ * @param {Material} material
+ */
+export function decodeRgbmLightMaps( material ) {
+
+	if ( material.userData.kilnRgbmDecode ) return;
+	material.userData.kilnRgbmDecode = true;
+	const chunk = ShaderChunk.lights_fragment_maps;
+	if ( ! chunk.includes( LIGHTMAP_LINE ) ) {
+
+		console.warn( 'MozLightmapPlugin: this three.js has another light-map shader chunk; RGBM light maps will read too dark.' );
+		return;
+
+	}
+
+	const onBeforeCompile = material.onBeforeCompile;
+	const cacheKey = material.customProgramCacheKey;
+	material.onBeforeCompile = function ( shader, renderer ) {
+
+		onBeforeCompile.call( this, shader, renderer );
+		if ( ! hasRgbmLightMap( this ) ) return;
+		shader.fragmentShader = shader.fragmentShader.replace(
+			'#include <lights_fragment_maps>',
+			chunk.replace( LIGHTMAP_LINE, RGBM_LINE ) );
+
+	};
+
+	material.customProgramCacheKey = function () {
+
+		return cacheKey.call( this ) + ( hasRgbmLightMap( this ) ? '|kiln-rgbm' : '' );
+
+	};
+
+}
 
 export class MozLightmapPlugin {
 
@@ -103,14 +161,45 @@ export class MozLightmapPlugin {
 		// it and sets `channel` when texCoord > 0 (the clone shares the image and the GPU
 		// upload), applies KHR_texture_transform, and sets the colour space.
 		const mapDef = { index: ext.index, texCoord: ext.texCoord ?? 0, extensions: ext.extensions };
-		return this.parser.assignTexture( materialParams, 'lightMap', mapDef, SRGBColorSpace );
+		const transfer = this.parser.json.textures?.[ ext.index ]?.extras?.kiln?.transfer ?? 'sRGB';
+		return this.parser.assignTexture( materialParams, 'lightMap', mapDef, SRGBColorSpace ).then( ( texture ) => {
+
+			if ( texture && transfer === 'RGBM' ) texture.userData.kilnTransfer = 'RGBM';
+			return texture;
+
+		} );
 
 	}
 
-	/** GLTFLoader hook: called once the scenes are built. Replaces materials when asked. */
+	/**
+	 * GLTFLoader hook: called once the scenes are built. Replaces materials when asked, and
+	 * lets every light-mapped material decode RGBM light maps.
+	 */
 	afterRoot( result ) {
 
-		if ( this.material !== 'lambert' ) return null;
+		if ( this.material === 'lambert' ) this._toLambert( result );
+
+		for ( const scene of result.scenes ) {
+
+			scene.traverse( ( object ) => {
+
+				const materials = Array.isArray( object.material ) ? object.material : [ object.material ];
+				for ( const material of materials ) {
+
+					if ( material?.lightMap ) decodeRgbmLightMaps( material );
+
+				}
+
+			} );
+
+		}
+
+		return null;
+
+	}
+
+	/** Replaces the light-mapped (or, with `lambertAll`, every) MeshStandardMaterial by Lambert. */
+	_toLambert( result ) {
 
 		const parser = this.parser;
 		const replaced = new Map(); // original material -> its MeshLambertMaterial
@@ -151,8 +240,6 @@ export class MozLightmapPlugin {
 		}
 
 		for ( const material of replaced.keys() ) material.dispose();
-
-		return null;
 
 	}
 

@@ -11,7 +11,7 @@ import * as THREE from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { EXRLoader } from 'three/addons/loaders/EXRLoader.js';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
-import { MozLightmapPlugin, MOZ_LIGHTMAP, toLambert } from './moz-lightmap.js';
+import { decodeRgbmLightMaps, MozLightmapPlugin, MOZ_LIGHTMAP, toLambert } from './moz-lightmap.js';
 
 const bake = new URL( new URLSearchParams( location.search ).get( 'bake' ) ?? 'bake/', location.href );
 if ( ! bake.pathname.endsWith( '/' ) ) bake.pathname += '/';
@@ -104,7 +104,7 @@ function homeFrom( gltf ) {
 
 /**
  * One light-mapped material of scene.glb: its Standard and Lambert forms, its atlas page and
- * the glb's own light map (sRGB PNG × intensity).
+ * the glb's own light map (sRGB or RGBM PNG × intensity).
  */
 class LightMapped {
 
@@ -112,6 +112,7 @@ class LightMapped {
 
 		this.standard = standard;
 		this.lambert = toLambert( standard );
+		decodeRgbmLightMaps( this.lambert );
 		this.page = page;
 		this.glbMap = standard.lightMap;
 		this.glbIntensity = standard.lightMapIntensity;
@@ -123,7 +124,8 @@ class LightMapped {
 
 		for ( const material of [ this.standard, this.lambert ] ) {
 
-			if ( ( material.lightMap === null ) !== ( map === null ) ) material.needsUpdate = true;
+			const transfer = ( m ) => m?.userData?.kilnTransfer ?? 'sRGB';
+			if ( ( material.lightMap === null ) !== ( map === null ) || transfer( material.lightMap ) !== transfer( map ) ) material.needsUpdate = true;
 			material.lightMap = map;
 			material.lightMapIntensity = intensity;
 

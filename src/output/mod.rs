@@ -48,7 +48,7 @@ pub use difference::{
     RelativeDifference, FALSE_COLOUR_FULL_SCALE, ZERO_FRACTION,
 };
 pub use dir::{occupant, remove_unfinished, Occupant, OutputDir};
-pub use glb::{write_lightmapped_glb, LightmappedGlb, LightmappedPrimitive};
+pub use glb::{write_lightmapped_glb, LightmapEncoding, LightmappedGlb, LightmappedPrimitive};
 pub use report::write_report;
 
 /// Why an output file could not be written or an input file read.

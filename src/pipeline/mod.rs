@@ -26,7 +26,7 @@ use crate::lightmap::lookup::LightmapLookup;
 use crate::lightmap::quality::{MapQuality, SeamTriangle};
 use crate::lightmap::{AtlasSettings, DEFAULT_TEXELS_PER_UNIT};
 use crate::math::Rgb;
-use crate::output::{self, OutputDir, RgbaImage};
+use crate::output::{self, LightmapEncoding, OutputDir, RgbaImage};
 use crate::photon::{trace_photons, PhotonSettings};
 use crate::radiosity::{FormFactorMethod, RadiositySettings, Solver};
 use crate::scene::{DirectSampling, Scene};
@@ -140,6 +140,8 @@ pub struct BakeOptions {
     pub ambient: bool,
     /// Replace whatever lies at the output folder, also what kiln did not write.
     pub force: bool,
+    /// How scene.glb stores the light-map pages.
+    pub glb_encoding: LightmapEncoding,
 }
 
 impl BakeOptions {
@@ -163,6 +165,7 @@ impl BakeOptions {
             tolerance: radiosity.tolerance,
             ambient: radiosity.ambient,
             force: false,
+            glb_encoding: LightmapEncoding::default(),
         }
     }
 
@@ -372,11 +375,11 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
         &scene.source,
         &scene_atlas.lightmapped_primitives(&scene),
         &pages,
+        opts.glb_encoding,
         &glb_path,
     )
     .map_err(|e| Error::output(&glb_path, e))?;
-    report["glb"] =
-        json!({ "lightmap_intensity": glb.lightmap_intensity, "bytes": glb.byte_length });
+    report["glb"] = json!({ "lightmap_intensity": glb.lightmap_intensity, "encoding": opts.glb_encoding, "bytes": glb.byte_length });
     progress.finish(stage);
     report["stages"] = json!(progress.timings);
     report["seconds"] = json!(progress.timings.iter().map(|t| t.seconds).sum::<f64>());

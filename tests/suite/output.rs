@@ -11,7 +11,8 @@ use kiln::lightmap::AtlasSettings;
 use kiln::output::{
     aces_filmic, encode_png_srgb8, false_colour, false_colour_relative_difference, read_exr,
     srgb_oetf, symmetric_relative_difference, tone_map_srgb8, write_exr, write_lightmapped_glb,
-    write_png_preview, write_report, LightmappedPrimitive, OutputDir, OutputError, RgbaImage,
+    write_png_preview, write_report, LightmapEncoding, LightmappedPrimitive, OutputDir,
+    OutputError, RgbaImage,
 };
 use kiln::pipeline::{run_bake, unwrap, BakeOptions, Progress, Quality};
 use kiln::scene::srgb_to_linear;
@@ -616,6 +617,7 @@ fn lightmapped_glb_regathers_attributes_and_validates() {
         &fixture.gltf_path,
         &primitives,
         std::slice::from_ref(&lightmap),
+        LightmapEncoding::Srgb8,
         &out,
     )
     .unwrap();
@@ -823,11 +825,9 @@ fn lightmapped_glb_regathers_attributes_and_validates() {
     assert_eq!((png.width, png.height), (32, 16));
     assert_eq!(png.format, gltf::image::Format::R8G8B8);
     let texel = |x: usize, y: usize| &png.pixels[(y * 32 + x) * 3..][..3];
-    let expected = |e: f32| (srgb_oetf(e / written.lightmap_intensity) * 255.0 + 0.5) as u8;
-    assert_eq!(
-        texel(3, 5),
-        [expected(35.0), expected(17.5), expected(8.75)]
-    );
+    for (&code, e) in texel(3, 5).iter().zip([35.0, 17.5, 8.75]) {
+        assert_dithered_code(code, e / written.lightmap_intensity);
+    }
     assert_eq!(texel(31, 15)[0], 255, "above the percentile clips");
     // The source's external texture is embedded too.
     let albedo = &images[json["textures"][0]["source"].as_u64().unwrap() as usize];
@@ -858,8 +858,14 @@ fn lightmapped_glb_gives_each_page_its_own_texture() {
         p[..3].iter_mut().for_each(|c| *c *= 2.0);
     }
     let out = dir.join("pages.glb");
-    let written =
-        write_lightmapped_glb(&fixture.gltf_path, &primitives, &[page_0, page_1], &out).unwrap();
+    let written = write_lightmapped_glb(
+        &fixture.gltf_path,
+        &primitives,
+        &[page_0, page_1],
+        LightmapEncoding::Srgb8,
+        &out,
+    )
+    .unwrap();
     // One scale for both pages: page 1's largest covered R, 2 · (10·30 + 15).
     assert_eq!(written.lightmap_intensity, 630.0);
 
@@ -890,13 +896,7 @@ fn lightmapped_glb_gives_each_page_its_own_texture() {
         // The texture decodes to its own page: texel (3, 5) holds E = 35 · (page + 1).
         let png = &images[json["textures"][texture]["source"].as_u64().unwrap() as usize];
         let e = 35.0 * (entry.page + 1) as f32;
-        let expected = (srgb_oetf(e / 630.0) * 255.0 + 0.5) as u8;
-        assert_eq!(
-            png.pixels[(5 * 32 + 3) * 3],
-            expected,
-            "node {}",
-            entry.node
-        );
+        assert_dithered_code(png.pixels[(5 * 32 + 3) * 3], e / 630.0);
     }
     assert_eq!(textures.len(), 2);
     assert_eq!(
@@ -932,6 +932,7 @@ fn lightmapped_glb_from_a_glb_source_round_trips() {
         &fixture.gltf_path,
         &primitives,
         std::slice::from_ref(&lightmap),
+        LightmapEncoding::Srgb8,
         &first,
     )
     .unwrap();
@@ -946,7 +947,14 @@ fn lightmapped_glb_from_a_glb_source_round_trips() {
         page: 0,
     }];
     let second = dir.join("second.glb");
-    write_lightmapped_glb(&first, &again, std::slice::from_ref(&lightmap), &second).unwrap();
+    write_lightmapped_glb(
+        &first,
+        &again,
+        std::slice::from_ref(&lightmap),
+        LightmapEncoding::Srgb8,
+        &second,
+    )
+    .unwrap();
     let (document, buffers, _) = gltf::import(&second).unwrap();
     let primitive = document
         .nodes()
@@ -1019,6 +1027,7 @@ fn lightmapped_glb_rejects_entries_that_do_not_fit() {
             &fixture.gltf_path,
             &primitives,
             std::slice::from_ref(&lightmap),
+            LightmapEncoding::Srgb8,
             &out,
         )
         .unwrap_err();
@@ -1035,6 +1044,7 @@ fn lightmapped_glb_rejects_entries_that_do_not_fit() {
         &fixture.gltf_path,
         &twice,
         std::slice::from_ref(&lightmap),
+        LightmapEncoding::Srgb8,
         &out,
     )
     .unwrap_err();
@@ -1045,6 +1055,7 @@ fn lightmapped_glb_rejects_entries_that_do_not_fit() {
         &dir.join("broken.gltf"),
         &[],
         std::slice::from_ref(&lightmap),
+        LightmapEncoding::Srgb8,
         &out,
     )
     .unwrap_err();
@@ -1072,6 +1083,7 @@ fn lightmapped_glb_uses_u32_indices_past_65535_vertices() {
         &fixture.gltf_path,
         std::slice::from_ref(&quad),
         &[fixture_lightmap()],
+        LightmapEncoding::Srgb8,
         &out,
     )
     .unwrap();
@@ -1108,12 +1120,12 @@ fn decode_texel(byte: u8, k: f32) -> f32 {
     k * srgb_to_linear(f32::from(byte) / 255.0)
 }
 
-/// The 8-bit quantisation error of the .glb encoding at irradiance `e` (W/m²) with intensity
-/// `k`: how far the decoded value may lie from min(e, k), half a code value either side in
-/// sRGB, plus f32 rounding.
+/// The 8-bit quantisation error of the .glb's sRGB8 encoding at irradiance `e` (W/m²) with
+/// intensity `k`: how far the decoded value may lie from min(e, k), 1.5 code values either side
+/// in sRGB (±1 of triangular dither, then rounding), plus f32 rounding.
 fn quantisation_bound(e: f32, k: f32) -> f32 {
     let s = srgb_oetf(e / k);
-    let half = 0.5 / 255.0;
+    let half = 1.5 / 255.0;
     let above = srgb_to_linear((s + half).min(1.0)) - srgb_to_linear(s);
     let below = srgb_to_linear(s) - srgb_to_linear((s - half).max(0.0));
     k * (above.max(below) + 1e-5)
@@ -1286,4 +1298,128 @@ fn multi_page_bake_gives_each_primitive_its_own_page() {
         "{samples} points sampled on {pages} pages, {other_pages} off page 0, \
          {unlike_page_0} of them unlike page 0"
     );
+}
+
+/// Asserts that `code` is what the sRGB8 encoding may write for the linear value `e / k` =
+/// `scaled`: within 1.5 codes of 255 · sRGB_OETF(scaled) (±1 of triangular dither, then
+/// rounding).
+fn assert_dithered_code(code: u8, scaled: f32) {
+    let exact = 255.0 * srgb_oetf(scaled);
+    assert!(
+        (f32::from(code) - exact).abs() < 1.5,
+        "code {code} for {exact:.3}"
+    );
+}
+
+/// A 64 × 64 page for the encoding tests: row 0 at E = 1 W/m² (so sRGB8's 99.9th percentile
+/// and RGBM's maximum are both k = 1), the other rows a dark grey ramp E(x) = 0.002 +
+/// 0.002 · x / 63 W/m² (sRGB codes 6.6 to 13.2 under k = 1: a step every 10 texels), and one
+/// black texel.
+fn dark_ramp_page() -> RgbaImage {
+    let mut page = RgbaImage::new(64, 64);
+    for y in 0..64 {
+        for x in 0..64 {
+            let e = if y == 0 {
+                1.0
+            } else {
+                0.002 + 0.002 * x as f32 / 63.0
+            };
+            *page.pixel_mut(x, y) = [e, e, e, 1.0];
+        }
+    }
+    *page.pixel_mut(5, 5) = [0.0, 0.0, 0.0, 1.0];
+    page
+}
+
+/// The light-map PNG of a .glb written with `encoding` from [`dark_ramp_page`], with its
+/// `MOZ_lightmap` intensity and the texture's `extras.kiln`.
+fn encoded_ramp(encoding: LightmapEncoding, name: &str) -> (gltf::image::Data, f32, Value) {
+    let dir = scratch(name);
+    let fixture = write_fixture(&dir);
+    let out = dir.join("ramp.glb");
+    let written = write_lightmapped_glb(
+        &fixture.gltf_path,
+        &fixture_primitives(),
+        &[dark_ramp_page()],
+        encoding,
+        &out,
+    )
+    .unwrap();
+    let (_, _, images) = gltf::import(&out).unwrap();
+    let json = glb_json(&out);
+    let texture = json["materials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find_map(|m| m["extensions"]["MOZ_lightmap"]["index"].as_u64())
+        .unwrap() as usize;
+    let image = json["textures"][texture]["source"].as_u64().unwrap() as usize;
+    let extras = json["textures"][texture]["extras"]["kiln"].clone();
+    (images[image].clone(), written.lightmap_intensity, extras)
+}
+
+/// The sRGB8 encoding dithers: along the dark ramp, each column's mean code over its 63 rows
+/// lies within 0.3 codes of 255 · sRGB_OETF(E/k), where plain rounding errs by up to half a
+/// code on every row alike (the bands). The dither is ±1 code triangular, so a column mean's
+/// σ is √(1/6 + 1/12) / √63 = 0.063 codes and the bound is 4.8σ. Black stays black.
+#[test]
+fn srgb8_light_maps_are_dithered_without_bands() {
+    let (png, k, extras) = encoded_ramp(LightmapEncoding::Srgb8, "glb-srgb8-ramp");
+    assert_eq!(k, 1.0);
+    assert_eq!(extras["transfer"], "sRGB");
+    assert_eq!(png.format, gltf::image::Format::R8G8B8);
+    let code = |x: usize, y: usize, c: usize| f32::from(png.pixels[(y * 64 + x) * 3 + c]);
+    let (mut worst, mut worst_rounded) = (0.0f32, 0.0f32);
+    for x in 0..64 {
+        let exact = 255.0 * srgb_oetf(0.002 + 0.002 * x as f32 / 63.0);
+        let rows: Vec<usize> = (1..64).filter(|&y| (x, y) != (5, 5)).collect();
+        for c in 0..3 {
+            let mean = rows.iter().map(|&y| code(x, y, c)).sum::<f32>() / rows.len() as f32;
+            worst = worst.max((mean - exact).abs());
+        }
+        worst_rounded = worst_rounded.max(((exact + 0.5).floor() - exact).abs());
+    }
+    assert!(worst < 0.3, "a column's mean code is {worst} off");
+    assert!(worst_rounded > 0.45, "the ramp must band without dither");
+    assert_eq!(&png.pixels[(5 * 64 + 5) * 3..][..3], &[0, 0, 0]);
+    assert_eq!(
+        &png.pixels[..3],
+        &[255, 255, 255],
+        "k itself is not dithered"
+    );
+}
+
+/// RGBM keeps the dark ramp to within 0.64 % (where sRGB8 steps by 8–15 %): A = ⌈255·E/k⌉ is 1
+/// or 2 there, so RGB holds E/(A·k/255) ∈ [0.51, 1], sRGB codes 189–255, where one code is at
+/// most 2.4/(255·0.74) = 1.27 % of the value and rounding errs by half of that (0.58 % is
+/// the worst on this ramp). Row 0 decodes to k exactly and black stays black.
+#[test]
+fn rgbm_light_maps_keep_dark_texels_precise() {
+    let (png, k, extras) = encoded_ramp(LightmapEncoding::Rgbm, "glb-rgbm-ramp");
+    assert_eq!(k, 1.0);
+    assert_eq!(extras["transfer"], "RGBM");
+    assert_eq!(extras["irradianceScale"], 1.0);
+    assert_eq!(png.format, gltf::image::Format::R8G8B8A8);
+    let decode = |x: usize, y: usize| -> [f32; 3] {
+        let p = &png.pixels[(y * 64 + x) * 4..][..4];
+        let m = f32::from(p[3]) / 255.0 * k;
+        std::array::from_fn(|c| srgb_to_linear(f32::from(p[c]) / 255.0) * m)
+    };
+    let mut worst = 0.0f32;
+    for y in 1..64 {
+        for x in 0..64 {
+            if (x, y) == (5, 5) {
+                assert_eq!(decode(x, y), [0.0; 3]);
+                continue;
+            }
+            let e = 0.002 + 0.002 * x as f32 / 63.0;
+            for d in decode(x, y) {
+                worst = worst.max((d - e).abs() / e);
+            }
+        }
+    }
+    assert!(worst < 0.0064, "worst relative error {worst}");
+    for d in decode(7, 0) {
+        assert!((d - 1.0).abs() < 1e-6, "{d}");
+    }
 }

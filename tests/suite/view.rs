@@ -32,13 +32,14 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 /// One preview bake of the shipped Cornell box for every test here: both methods (so the
-/// comparison maps exist) and 256² pages, which gives it 7 atlas pages.
+/// comparison maps exist) and 256² pages, which gives it 7 atlas pages. It runs with `--json`,
+/// whose stdout must be the report.json it wrote.
 fn bake() -> &'static Path {
     static BAKE: OnceLock<PathBuf> = OnceLock::new();
     BAKE.get_or_init(|| {
         let out = scratch("bake").join("cornell-box");
-        let status = kiln()
-            .args(["--quiet", "bake"])
+        let output = kiln()
+            .args(["--quiet", "bake", "--json"])
             .arg(manifest_dir().join("scenes/cornell-box.gltf"))
             .args([
                 "--quality",
@@ -50,9 +51,14 @@ fn bake() -> &'static Path {
             ])
             .arg("--out")
             .arg(&out)
-            .status()
+            .output()
             .unwrap();
-        assert!(status.success(), "kiln bake failed");
+        assert!(output.status.success(), "kiln bake failed");
+        let printed: serde_json::Value =
+            serde_json::from_slice(&output.stdout).expect("kiln bake --json prints JSON");
+        let written: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+        assert_eq!(printed, written, "--json prints report.json");
         out
     })
 }
@@ -384,14 +390,32 @@ fn mesh_names(scene: &kiln::scene::Scene, camera: &PinholeCamera) -> Vec<Option<
 /// the EXR maps) from the glTF camera: the mean radiance of the back, left and right walls,
 /// the floor and the ceiling agree within 2 % in every channel. Pixels next to another
 /// surface are left out, so that edges (where one sample per pixel and 16 differ) do not count.
+///
+/// Both encodings of the .glb's light maps: the shared bake's dithered sRGB8, and a bake with
+/// `--glb-encoding rgbm`, which the plugin decodes in the shader.
 #[test]
 fn three_js_matches_kiln_render_on_the_cornell_box() {
     if browser_tools().is_none() {
         return;
     }
+    compare_with_kiln_render(bake(), "compare");
+    let rgbm = scratch("bake-rgbm").join("cornell-box");
+    let status = kiln()
+        .args(["--quiet", "bake"])
+        .arg(manifest_dir().join("scenes/cornell-box.gltf"))
+        .args(["--quality", "preview", "--glb-encoding", "rgbm", "--out"])
+        .arg(&rgbm)
+        .status()
+        .unwrap();
+    assert!(status.success(), "kiln bake --glb-encoding rgbm failed");
+    compare_with_kiln_render(&rgbm, "compare-rgbm");
+}
+
+/// Renders bake `dir` in three.js and with `kiln render` (into scratch folder `name`) and
+/// checks the region means (see [`three_js_matches_kiln_render_on_the_cornell_box`]).
+fn compare_with_kiln_render(dir: &Path, name: &str) {
     const SIZE: u32 = 128;
-    let dir = bake();
-    let out = scratch("compare");
+    let out = scratch(name);
     let raw = out.join("three.json");
     let three = engine_view(
         "render.mjs",
@@ -446,7 +470,7 @@ fn three_js_matches_kiln_render_on_the_cornell_box() {
             && y + 1 < size
             && (y - 1..=y + 1).all(|v| (x - 1..=x + 1).all(|u| names[v * size + u] == names[i]))
     };
-    eprintln!("three.js: {}", three["gl"]["renderer"]);
+    eprintln!("three.js ({name}): {}", three["gl"]["renderer"]);
     let mut worst = 0.0f64;
     for region in ["back_wall", "left_wall", "right_wall", "floor", "ceiling"] {
         let pixels: Vec<usize> = (0..size * size)

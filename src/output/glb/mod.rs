@@ -44,21 +44,32 @@
 //! 8. `container`: the JSON and the binary chunk as one GLB file.
 //!
 //! ## Light-map encoding
-//! An 8-bit PNG cannot hold HDR irradiance, so each light-map page is stored scaled and
-//! sRGB-encoded: with k the 99.9th percentile of max(R, G, B) over the covered texels
-//! (alpha > 0) of all pages together, PNG value = sRGB_OETF(clamp(E / k, 0, 1)) per channel,
-//! gutters included (they matter to bilinear filtering), no alpha. One k for all pages, so the
-//! per-page materials differ only in their texture, a PNG value means the same irradiance on
-//! every page, and `LightmappedGlb::lightmap_intensity` is one number; a dim page pays with
-//! coarser steps than a scale of its own would give (8-bit sRGB steps are relative: 0.9 % of
-//! the value near k, 6 % at k/100). `MOZ_lightmap.intensity` = k, so a loader that decodes the
-//! texture as sRGB (three.js: `colorSpace = SRGBColorSpace`) and multiplies by the intensity
-//! gets E in W/m² back, which is three.js's `lightMap` convention (outgoing radiance =
-//! albedo · E / π). The 0.1 % brightest texels clip. The texture's `extras.kiln` repeats the
-//! encoding and names the page: `{"transfer": "sRGB", "irradianceScale": k, "page": p}` (the
+//! An 8-bit PNG cannot hold HDR irradiance, so each light-map page is stored scaled by one
+//! irradiance k (W/m²) for all pages, gutters included (they matter to bilinear filtering), in
+//! one of two encodings ([`LightmapEncoding`], `--glb-encoding`):
+//! - **sRGB8** (default; every engine reads it): RGB, PNG value = sRGB_OETF(clamp(E / k, 0, 1))
+//!   per channel with triangular dither of ±1 code, k the 99.9th percentile of max(R, G, B)
+//!   over the covered texels (alpha > 0) of all pages, so the 0.1 % brightest texels clip. A
+//!   loader that decodes the texture as sRGB (three.js: `colorSpace = SRGBColorSpace`) and
+//!   multiplies by the intensity gets E in W/m², three.js's `lightMap` convention (outgoing
+//!   radiance = albedo · E / π). 8-bit sRGB steps are relative: 0.9 % of the value near k, 6 %
+//!   at k/100; the dither turns those steps into noise whose local mean is exact, so a dark
+//!   gradient shows no bands.
+//! - **RGBM**: RGBA, E = sRGB_EOTF(RGB) · (A / 255) · k, k the brightest covered texel (nothing
+//!   clips), A = ⌈255 · max(R, G, B) / k⌉: every texel down to k/255 keeps 8 bits of precision.
+//!   It needs a decoder that multiplies by alpha (`viewer/moz-lightmap.js` does; a stock
+//!   three.js would read RGB alone). Bilinear filtering of RGBM texels is exact only where
+//!   neighbours share A; across a jump in A it errs by up to the jump.
+//!
+//! One k for all pages, so the per-page materials differ only in their texture, a PNG value
+//! means the same irradiance on every page, and `LightmappedGlb::lightmap_intensity` is one
+//! number. `MOZ_lightmap.intensity` = k. The texture's `extras.kiln` repeats the encoding and
+//! names the page: `{"transfer": "sRGB" | "RGBM", "irradianceScale": k, "page": p}` (the
 //! viewer finds page p's EXR light maps by it). Page p's image and texture are named
 //! "kiln light map, page p" ("kiln light map" for page 0). Their one sampler is bilinear
-//! without mipmaps (mip levels would mix neighbouring charts) and clamps to the edge.
+//! without mipmaps and clamps to the edge: the atlas packs charts 4 texels apart (2 texels of
+//! padding each), so from mip level 2 on (4 × 4 texels per mip texel) a texel would average
+//! neighbouring charts and light would bleed across them.
 //!
 //! Not supported: Draco- or meshopt-compressed sources (refused: decompress first); extensions
 //! that reference accessors or buffer views, other than EXT_mesh_gpu_instancing; and references
@@ -77,6 +88,7 @@ use std::path::Path;
 use super::png::write_file;
 use super::source::SourceGltf;
 use super::{OutputError, RgbaImage};
+pub use encode::LightmapEncoding;
 use plan::Plan;
 use rewrite::Rewrite;
 
@@ -115,7 +127,7 @@ pub struct LightmappedGlb {
 /// Writes `source` (.gltf with external or data-URI buffers, or .glb) as a self-contained .glb
 /// at `out` in which `primitives` are light-mapped with `lightmaps`, the irradiance of each
 /// atlas page in W/m² (`lightmaps[p]` is page p; see the module doc for what changes and for
-/// the PNG encoding). Every page becomes a texture of its own.
+/// the PNG encodings). Every page becomes a texture of its own, encoded as `encoding`.
 ///
 /// Fails with a typed error naming the input when the source cannot be read or is invalid, or
 /// when an entry of `primitives` does not fit the source (wrong node, mesh or primitive,
@@ -125,6 +137,7 @@ pub fn write_lightmapped_glb(
     source: &Path,
     primitives: &[LightmappedPrimitive],
     lightmaps: &[RgbaImage],
+    encoding: LightmapEncoding,
     out: &Path,
 ) -> Result<LightmappedGlb, OutputError> {
     for lightmap in lightmaps {
@@ -135,7 +148,7 @@ pub fn write_lightmapped_glb(
     let mut rewrite = Rewrite::new(&source, &plan);
     rewrite.copy_source_data()?;
     rewrite.write_meshes()?;
-    let lightmap_intensity = rewrite.write_lightmaps(lightmaps, out)?;
+    let lightmap_intensity = rewrite.write_lightmaps(lightmaps, encoding, out)?;
     rewrite.write_materials();
     rewrite.remap_references();
     let glb = rewrite.into_glb()?;

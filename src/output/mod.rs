@@ -7,7 +7,7 @@
 //! (W/m², linear RGB, not multiplied by albedo; alpha = 1 where a chart covers the texel; row 0
 //! at the top, which is where glTF's v = 0 lies) and, per light-mapped primitive, a
 //! [`LightmappedPrimitive`] (the atlas unwrap's vertex cross-reference, light-map UVs,
-//! triangles and page). Nothing here depends on another kiln module.
+//! triangles and page). Nothing here depends on another kiln module but `math`.
 //!
 //! A run writes into an [`OutputDir`], a hidden temporary sibling of the final folder:
 //! - `lightmap.exr` by [`write_exr`]: the exact f32 values, ZIP-compressed; [`read_exr`] reads
@@ -17,11 +17,11 @@
 //! - difference images by [`false_colour_relative_difference`] and [`encode_png_srgb8`], with
 //!   [`DifferenceStats`];
 //! - `<scene>.glb` by [`write_lightmapped_glb`]: the source scene with TEXCOORD_1, each atlas
-//!   page's light map embedded as an 8-bit sRGB PNG of its own, scaled by the `MOZ_lightmap`
-//!   intensity k common to all pages (the 99.9th percentile of the covered texels' brightest
-//!   channel: PNG value 1 stands for k W/m²), each light-mapped material pointing at its
-//!   primitives' page (see [`glb`] for the details);
-//! - `report.json` by [`write_report`];
+//!   page's light map embedded as an 8-bit PNG of its own (dithered sRGB or RGBM), scaled by
+//!   the `MOZ_lightmap` intensity k common to all pages, each light-mapped material pointing
+//!   at its primitives' page (see [`glb`] for the details);
+//! - `report.json` by [`write_report`], and `report.html` by [`write_report_html`], the same
+//!   report as a page with the previews and plots;
 //!
 //! and [`OutputDir::commit`] renames the folder into place, so a failed run leaves the previous
 //! output as it was.
@@ -34,6 +34,7 @@ pub mod glb;
 mod image;
 mod png;
 mod report;
+mod report_html;
 mod source;
 
 use std::path::PathBuf;
@@ -50,6 +51,7 @@ pub use difference::{
 pub use dir::{occupant, remove_unfinished, Occupant, OutputDir};
 pub use glb::{write_lightmapped_glb, LightmapEncoding, LightmappedGlb, LightmappedPrimitive};
 pub use report::write_report;
+pub use report_html::write_report_html;
 
 /// Why an output file could not be written or an input file read.
 #[derive(Debug, thiserror::Error)]

@@ -172,6 +172,8 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
     let (path, _) = file("summary.json");
     output::write_report(&path, &summary).map_err(|e| Error::output(&path, e))?;
     out.commit().map_err(|e| Error::output(&folder, e))?;
+    output::write_report_html(dir, &report)
+        .map_err(|e| Error::output(&dir.join("report.html"), e))?;
     progress.finish(stage);
 
     progress.note(&format!(

@@ -386,6 +386,8 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
     report["peak_memory_mib"] = json!(peak_memory_mib());
     let report_path = dir.join("report.json");
     output::write_report(&report_path, &report).map_err(|e| Error::output(&report_path, e))?;
+    output::write_report_html(dir.path(), &report)
+        .map_err(|e| Error::output(&dir.join("report.html"), e))?;
     let out = dir.commit().map_err(|e| Error::output(&out, e))?;
     if opts.method == Method::Both {
         run_compare(&out, progress)?;

@@ -1,6 +1,7 @@
 //! `kiln render`: the scene from a camera, with indirect diffuse light from the baked maps
 //! (or photon gathering, or path tracing, or none), written as linear EXR and tone-mapped PNG.
 
+use super::baked::read_report;
 use super::{default_out_dir, load_lightmap, BakeOptions, Progress};
 use crate::error::{Error, Result};
 use crate::lightmap::bake::Component;
@@ -228,6 +229,11 @@ pub fn run_render(opts: &RenderOptions, progress: &mut Progress) -> Result<Vec<P
         }),
     )
     .map_err(|e| Error::output(&report, e))?;
+    if opts.out.is_none() && super::settings::holds_bake(&baked) {
+        // The render landed in the bake folder: its report page shows it.
+        output::write_report_html(&baked, &read_report(&baked)?)
+            .map_err(|e| Error::output(&baked.join("report.html"), e))?;
+    }
     Ok(vec![exr, png, report])
 }
 

@@ -496,3 +496,52 @@ fn compare_with_kiln_render(dir: &Path, name: &str) {
     }
     assert!(worst < 0.02, "worst region mean differs by {worst:.4}");
 }
+
+/// The bake's report.html opens from disk: every image it links exists beside it (the atlas
+/// previews of both methods on all 7 pages, the comparison maps), and it draws the radiosity
+/// residual and the photon convergence as inline SVG, with the stages and settings as tables.
+#[test]
+fn report_html_links_the_previews_and_plots_convergence() {
+    let dir = bake();
+    let html = std::fs::read_to_string(dir.join("report.html")).expect("report.html");
+    let links: Vec<&str> = html
+        .split("src=\"")
+        .skip(1)
+        .map(|rest| &rest[..rest.find('"').unwrap()])
+        .collect();
+    for link in &links {
+        assert!(
+            dir.join(link).is_file(),
+            "report.html links {link}, which is missing"
+        );
+    }
+    for page in 0..7 {
+        let name = |method: &str| match page {
+            0 => format!("{method}/total.png"),
+            p => format!("{method}/total-{p}.png"),
+        };
+        for method in ["photon", "radiosity"] {
+            assert!(
+                links.contains(&name(method).as_str()),
+                "{} not shown",
+                name(method)
+            );
+        }
+    }
+    assert!(links.contains(&"compare/total.png"));
+    assert!(links.contains(&"compare/camera-total.png"));
+    assert_eq!(
+        html.matches("<svg").count(),
+        2,
+        "residual and convergence plots"
+    );
+    assert!(html.matches("<polyline").count() >= 3);
+    for heading in [
+        "Stages",
+        "Convergence",
+        "Settings and the rest of report.json",
+    ] {
+        assert!(html.contains(&format!("<h2>{heading}</h2>")), "{heading}");
+    }
+    assert!(html.contains("gather_rays"), "the settings are shown");
+}

@@ -1,0 +1,454 @@
+//! `report.html`: a bake's report as one page that opens from disk, with no server and no
+//! script. It shows, in this order:
+//! - the headline: scene, method, quality, seed, total time, peak memory, warnings;
+//! - the atlas previews of each method (`photon/total.png`, `radiosity/total.png` and their
+//!   further pages), and `render.png` when `kiln render` wrote one into the folder;
+//! - the comparison maps of a `--method both` bake (`compare/*.png`) with the photon /
+//!   radiosity ratios of `compare/summary.json`;
+//! - plots, as inline SVG drawn from the report's own numbers: the radiosity residual per
+//!   iteration, and the photon-map error against photon count;
+//! - the stages with their time and peak memory, the photon statistics, the map-quality figures
+//!   per method, and every other field of `report.json` (the settings among them) as nested
+//!   tables.
+//!
+//! Images are linked by relative path, so the page reads the files beside it; it is rewritten
+//! whenever the folder gains some (`kiln compare`, `kiln render` into the bake folder).
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde_json::Value;
+
+use super::png::write_file;
+use super::OutputError;
+
+/// Methods whose light maps a bake folder may hold, each in a folder of its name.
+const METHODS: [&str; 2] = ["photon", "radiosity"];
+/// Fields of the report shown in sections of their own, before the rest.
+const SHOWN_FIRST: [&str; 12] = [
+    "scene",
+    "method",
+    "quality",
+    "seed",
+    "seconds",
+    "peak_memory_mib",
+    "warnings",
+    "stages",
+    "photon",
+    "radiosity",
+    "photon_convergence",
+    "source",
+];
+/// Plot size in CSS pixels.
+const PLOT_WIDTH: f64 = 480.0;
+const PLOT_HEIGHT: f64 = 240.0;
+/// Plot margins (left for the axis labels, bottom for the x labels) in CSS pixels.
+const PLOT_LEFT: f64 = 48.0;
+const PLOT_BOTTOM: f64 = 28.0;
+
+/// Writes `dir/report.html` for the bake in `dir`, whose `report.json` content is `report`,
+/// linking the images found in `dir`; replaces an earlier one in one rename.
+pub fn write_report_html(dir: &Path, report: &Value) -> Result<(), OutputError> {
+    let mut page = Page::default();
+    page.headline(report);
+    page.light_maps(dir);
+    page.comparison(dir);
+    page.plots(report);
+    page.stages(report);
+    for method in METHODS {
+        if let Some(section) = report.get(method) {
+            page.heading(&format!("{method}: statistics and map quality"));
+            page.table(section);
+        }
+    }
+    let rest: serde_json::Map<String, Value> = report
+        .as_object()
+        .into_iter()
+        .flatten()
+        .filter(|(k, _)| !SHOWN_FIRST.contains(&k.as_str()))
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect();
+    page.heading("Settings and the rest of report.json");
+    page.table(&Value::Object(rest));
+    // Written beside and renamed over, so a reader never sees half a page.
+    let path = dir.join("report.html");
+    let partial = dir.join(format!(".report.html.tmp-{}", std::process::id()));
+    write_file(&partial, page.finish(report).as_bytes())?;
+    std::fs::rename(&partial, &path).map_err(|source| {
+        let _ = std::fs::remove_file(&partial);
+        OutputError::Io { path, source }
+    })
+}
+
+/// The page's body as it is built.
+#[derive(Default)]
+struct Page {
+    body: String,
+}
+
+impl Page {
+    fn heading(&mut self, text: &str) {
+        let _ = writeln!(self.body, "<h2>{}</h2>", escape(text));
+    }
+
+    fn headline(&mut self, report: &Value) {
+        let field = |k: &str| report.get(k).map(plain).unwrap_or_default();
+        let _ = writeln!(
+            self.body,
+            "<h1>kiln bake: {}</h1>\n<p>method <b>{}</b>, quality <b>{}</b>, seed {}; {} s in all, \
+             peak memory {} MiB; source <code>{}</code></p>",
+            escape(&field("scene")),
+            escape(&field("method")),
+            escape(&field("quality")),
+            escape(&field("seed")),
+            escape(&number(report.get("seconds"), 2)),
+            escape(&number(report.get("peak_memory_mib"), 0)),
+            escape(&field("source")),
+        );
+        if let Some(warnings) = report["warnings"].as_array().filter(|w| !w.is_empty()) {
+            self.body.push_str("<ul class=\"warn\">\n");
+            for w in warnings {
+                let _ = writeln!(self.body, "<li>{}</li>", escape(&plain(w)));
+            }
+            self.body.push_str("</ul>\n");
+        }
+    }
+
+    /// The atlas previews of each method, page by page, and `render.png`.
+    fn light_maps(&mut self, dir: &Path) {
+        self.heading("Light maps (tone-mapped previews of total irradiance; EXR beside them)");
+        let mut any = false;
+        for method in METHODS {
+            let pages = files(&dir.join(method), "total", ".png");
+            if pages.is_empty() {
+                continue;
+            }
+            any = true;
+            let _ = writeln!(self.body, "<h3>{method}</h3>\n<div class=\"row\">");
+            for name in pages {
+                self.figure(&format!("{method}/{name}"), &name);
+            }
+            self.body.push_str("</div>\n");
+        }
+        if !any {
+            self.body
+                .push_str("<p>No light-map previews in this folder.</p>\n");
+        }
+        if dir.join("render.png").is_file() {
+            self.body.push_str("<h3>render</h3>\n<div class=\"row\">\n");
+            self.figure("render.png", "kiln render (render.exr beside it)");
+            self.body.push_str("</div>\n");
+        }
+    }
+
+    /// `compare/`'s images and its summary table, when the folder has them.
+    fn comparison(&mut self, dir: &Path) {
+        let compare = dir.join("compare");
+        let images = files(&compare, "", ".png");
+        if images.is_empty() {
+            return;
+        }
+        self.heading("Photon against radiosity (kiln compare)");
+        self.body.push_str("<div class=\"row\">\n");
+        for name in images {
+            self.figure(&format!("compare/{name}"), &name);
+        }
+        self.body.push_str("</div>\n");
+        let summary = std::fs::read(compare.join("summary.json"))
+            .ok()
+            .and_then(|bytes| serde_json::from_slice::<Value>(&bytes).ok());
+        if let Some(summary) = summary {
+            self.body.push_str("<h3>compare/summary.json</h3>\n");
+            self.table(&summary);
+        }
+    }
+
+    /// The radiosity residual and the photon convergence, drawn from the report.
+    fn plots(&mut self, report: &Value) {
+        let residual: Vec<f64> = report["radiosity"]["residual_history"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(Value::as_f64)
+            .collect();
+        let convergence = report["photon_convergence"].as_array();
+        if residual.is_empty() && convergence.is_none() {
+            return;
+        }
+        self.heading("Convergence");
+        self.body.push_str("<div class=\"row\">\n");
+        if !residual.is_empty() {
+            let points: Vec<(f64, f64)> = (0..).map(f64::from).zip(residual).collect();
+            let plot = log_plot(&[Series {
+                label: "residual",
+                colour: "#1f77b4",
+                points,
+            }]);
+            let _ = writeln!(
+                self.body,
+                "<figure>{plot}<figcaption>Radiosity residual (log scale) per iteration \
+                 (shot or sweep)</figcaption></figure>"
+            );
+        }
+        if let Some(rows) = convergence {
+            let series = |key: &'static str, label: &'static str, colour: &'static str| Series {
+                label,
+                colour,
+                points: rows
+                    .iter()
+                    .filter_map(|r| Some((r["photons"].as_f64()?.log2(), r[key].as_f64()?)))
+                    .collect(),
+            };
+            let plot = log_plot(&[
+                series("gather_rms", "final gather", "#1f77b4"),
+                series("density_rms", "density estimate", "#ff7f0e"),
+            ]);
+            let _ = writeln!(
+                self.body,
+                "<figure>{plot}<figcaption>Photon-map indirect light against radiosity: RMS \
+                 relative difference (log scale) against log₂ photons</figcaption></figure>"
+            );
+        }
+        self.body.push_str("</div>\n");
+    }
+
+    fn stages(&mut self, report: &Value) {
+        if let Some(stages) = report.get("stages") {
+            self.heading("Stages");
+            self.table(stages);
+        }
+    }
+
+    fn figure(&mut self, src: &str, caption: &str) {
+        let _ = writeln!(
+            self.body,
+            "<figure><a href=\"{0}\"><img src=\"{0}\" alt=\"{1}\"></a><figcaption>{1}</figcaption></figure>",
+            escape(src),
+            escape(caption)
+        );
+    }
+
+    /// `value` as nested tables: an object as key/value rows, an array of objects as one row
+    /// each under the union of their keys, any other array (up to 32 items) inline.
+    fn table(&mut self, value: &Value) {
+        self.body.push_str(&html_value(value));
+        self.body.push('\n');
+    }
+
+    fn finish(self, report: &Value) -> String {
+        let title = escape(&report.get("scene").map(plain).unwrap_or_default());
+        format!(
+            "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
+             <title>kiln bake: {title}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n{}\
+             </body>\n</html>\n",
+            self.body
+        )
+    }
+}
+
+const STYLE: &str = "body{font:14px/1.4 system-ui,sans-serif;margin:1.5em;color:#222}\
+table{border-collapse:collapse;margin:.3em 0}td,th{border:1px solid #ccc;padding:2px 6px;\
+vertical-align:top;text-align:left}th{background:#f3f3f3}td.n{text-align:right;\
+font-variant-numeric:tabular-nums}.row{display:flex;flex-wrap:wrap;gap:12px}\
+figure{margin:0}img{max-width:420px;max-height:420px;image-rendering:pixelated;\
+border:1px solid #ccc}.warn{color:#a40}code{font-size:90%}";
+
+/// One line of a plot: (x, y) points with y > 0 (others are left out).
+struct Series {
+    label: &'static str,
+    colour: &'static str,
+    points: Vec<(f64, f64)>,
+}
+
+/// An SVG plot of `series` with a log₁₀ y axis (grid lines at the decades) and a linear x
+/// axis, labelled at its ends.
+fn log_plot(series: &[Series]) -> String {
+    let positive = || {
+        series
+            .iter()
+            .flat_map(|s| &s.points)
+            .filter(|p| p.1 > 0.0 && p.1.is_finite() && p.0.is_finite())
+    };
+    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+    for &(x, y) in positive() {
+        let ly = y.log10();
+        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(ly), y1.max(ly));
+    }
+    if x0 > x1 {
+        return "<p>(nothing to plot)</p>".into();
+    }
+    let (y0, y1) = (y0.floor(), y1.ceil().max(y0.floor() + 1.0));
+    let x1 = if x1 > x0 { x1 } else { x0 + 1.0 };
+    let (w, h) = (
+        PLOT_WIDTH - PLOT_LEFT - 8.0,
+        PLOT_HEIGHT - PLOT_BOTTOM - 8.0,
+    );
+    let px = |x: f64| PLOT_LEFT + (x - x0) / (x1 - x0) * w;
+    let py = |ly: f64| 8.0 + (y1 - ly) / (y1 - y0) * h;
+    let mut svg = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{PLOT_WIDTH}\" height=\"{PLOT_HEIGHT}\" \
+         font-size=\"11\">"
+    );
+    let mut decade = y0;
+    while decade <= y1 {
+        let y = py(decade);
+        let _ = write!(
+            svg,
+            "<line x1=\"{PLOT_LEFT}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/>\
+             <text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">1e{decade}</text>",
+            PLOT_LEFT + w,
+            PLOT_LEFT - 4.0,
+            y + 4.0
+        );
+        decade += 1.0;
+    }
+    let base = PLOT_HEIGHT - PLOT_BOTTOM + 14.0;
+    let _ = write!(
+        svg,
+        "<text x=\"{PLOT_LEFT}\" y=\"{base}\">{}</text><text x=\"{:.1}\" y=\"{base}\" \
+         text-anchor=\"end\">{}</text>",
+        short(x0),
+        PLOT_LEFT + w,
+        short(x1)
+    );
+    for (i, s) in series.iter().enumerate() {
+        let points: Vec<String> = s
+            .points
+            .iter()
+            .filter(|p| p.1 > 0.0 && p.1.is_finite() && p.0.is_finite())
+            .map(|&(x, y)| format!("{:.1},{:.1}", px(x), py(y.log10())))
+            .collect();
+        let _ = write!(
+            svg,
+            "<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"1.5\" points=\"{}\"/>\
+             <text x=\"{:.1}\" y=\"{:.1}\" fill=\"{}\">{}</text>",
+            s.colour,
+            points.join(" "),
+            PLOT_LEFT + w - 4.0,
+            20.0 + 14.0 * i as f64,
+            s.colour,
+            escape(s.label)
+        );
+    }
+    svg.push_str("</svg>");
+    svg
+}
+
+/// A number for an axis label: integers as such, others with 3 significant digits.
+fn short(x: f64) -> String {
+    if x.fract() == 0.0 && x.abs() < 1e9 {
+        format!("{x}")
+    } else {
+        format!("{x:.3}")
+    }
+}
+
+/// The names in `dir` that start with `prefix` and end with `suffix`, in natural page order
+/// (`total.png`, `total-1.png`, `total-2.png`, …, `total-10.png`).
+fn files(dir: &Path, prefix: &str, suffix: &str) -> Vec<String> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut names: Vec<String> = entries
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.starts_with(prefix) && n.ends_with(suffix))
+        .collect();
+    names.sort_by_key(|n| {
+        let digits: String = n.chars().filter(char::is_ascii_digit).collect();
+        (n.len(), digits.parse::<u64>().unwrap_or(0), n.clone())
+    });
+    names
+}
+
+/// `value` as HTML (see [`Page::table`]).
+fn html_value(value: &Value) -> String {
+    match value {
+        Value::Object(map) if !map.is_empty() => {
+            let mut html = String::from("<table>");
+            for (k, v) in map {
+                let class = if v.is_number() { " class=\"n\"" } else { "" };
+                let _ = write!(
+                    html,
+                    "<tr><th>{}</th><td{class}>{}</td></tr>",
+                    escape(k),
+                    html_value(v)
+                );
+            }
+            html.push_str("</table>");
+            html
+        }
+        Value::Array(items) if !items.is_empty() && items.iter().all(Value::is_object) => {
+            let mut keys: Vec<&String> = Vec::new();
+            for item in items.iter().filter_map(Value::as_object) {
+                for k in item.keys() {
+                    if !keys.contains(&k) {
+                        keys.push(k);
+                    }
+                }
+            }
+            let mut html = String::from("<table><tr>");
+            for k in &keys {
+                let _ = write!(html, "<th>{}</th>", escape(k));
+            }
+            html.push_str("</tr>");
+            for item in items {
+                html.push_str("<tr>");
+                for k in &keys {
+                    let v = &item[k.as_str()];
+                    let class = if v.is_number() { " class=\"n\"" } else { "" };
+                    let _ = write!(html, "<td{class}>{}</td>", html_value(v));
+                }
+                html.push_str("</tr>");
+            }
+            html.push_str("</table>");
+            html
+        }
+        Value::Array(items) if items.len() > 32 => {
+            format!("({} values)", items.len())
+        }
+        Value::Array(items) => {
+            let parts: Vec<String> = items.iter().map(html_value).collect();
+            format!("[{}]", parts.join(", "))
+        }
+        Value::Null => String::new(),
+        other => escape(&plain(other)),
+    }
+}
+
+/// A scalar as text: strings without quotes, numbers with up to 4 decimals.
+fn plain(value: &Value) -> String {
+    match value {
+        Value::String(s) => s.clone(),
+        Value::Number(n) => match (n.as_i64(), n.as_f64()) {
+            (Some(i), _) => i.to_string(),
+            (None, Some(x)) if x == 0.0 || x.abs() >= 1e-3 => format!("{x:.4}"),
+            (None, Some(x)) => format!("{x:.3e}"),
+            _ => n.to_string(),
+        },
+        other => other.to_string(),
+    }
+}
+
+/// A number field with `decimals`, or empty.
+fn number(value: Option<&Value>, decimals: usize) -> String {
+    value
+        .and_then(Value::as_f64)
+        .map(|x| format!("{x:.decimals$}"))
+        .unwrap_or_default()
+}
+
+/// `text` with HTML's special characters escaped.
+fn escape(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    for c in text.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&#39;"),
+            c => out.push(c),
+        }
+    }
+    out
+}

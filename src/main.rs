@@ -7,6 +7,7 @@ use kiln::pipeline::{
     RenderOptions,
 };
 use kiln::radiosity::{FormFactorMethod, Solver};
+use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -14,7 +15,17 @@ use std::process::ExitCode;
 #[command(
     name = "kiln",
     version,
-    about = "Light-map baker and renderer for glTF scenes"
+    about = "Light-map baker and renderer for glTF scenes",
+    after_help = "Examples:
+  kiln bake                                   bake scenes/cornell-box.gltf into baked/cornell-box/
+  kiln view                                   show that bake in a browser (http://127.0.0.1:8321/)
+  kiln info scene.glb                         triangles, materials, lights, bounds
+  kiln bake scene.glb --quality preview       a quick bake into baked/scene/
+  kiln bake scene.glb --method both && kiln compare baked/scene
+  kiln render scene.glb --spp 64              render from the scene's camera with its light maps
+  kiln diff a.exr b.exr                       relative difference of two images
+
+Settings can also come from kiln.toml beside the scene (see the README)."
 )]
 struct Cli {
     /// Worker threads, 1 to 4 × the cores (at least 64) [default: all cores].
@@ -37,9 +48,27 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Bake light maps (EXR, PNG preview, a light-mapped .glb and report.json).
+    /// Bake light maps (EXR, PNG preview, a light-mapped .glb, report.json and report.html).
+    #[command(
+        args_override_self = true,
+        after_help = "Examples:
+  kiln bake                                    scenes/cornell-box.gltf into baked/cornell-box/
+  kiln bake level.glb --quality preview        fast: fewer photons, rays and samples
+  kiln bake level.glb --texels-per-unit 50     50 texels per metre (coarser, faster)
+  kiln bake level.glb --method both            photon and radiosity maps, and compare/
+  kiln bake level.glb --glb-encoding rgbm      HDR-safe light maps in the .glb
+  kiln bake level.glb --out out/level --json   another folder; the report on stdout"
+    )]
     Bake(BakeArgs),
     /// Render the scene from a camera with its baked light maps (or a reference).
+    #[command(
+        args_override_self = true,
+        after_help = "Examples:
+  kiln render                                  the Cornell box with its bake (baked first if missing)
+  kiln render level.glb --camera Overview --width 1280 --height 720 --spp 64
+  kiln render level.glb --indirect path --spp 1024 --out reference.exr   a path-traced reference
+  kiln diff baked/level/render.exr reference.exr"
+    )]
     Render(RenderArgs),
     /// Compare the photon and radiosity light maps of a `--method both` bake, texel by texel.
     Compare {
@@ -198,6 +227,128 @@ fn parse_count(text: &str) -> Result<u64, String> {
     }
 }
 
+/// clap's message and its hints (possible values, tips) on one line, without the usage that
+/// follows them.
+fn one_line(e: &clap::Error) -> String {
+    let text = e.render().to_string();
+    let message: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
+        .filter(|l| !l.is_empty())
+        .collect();
+    message.join("; ")
+}
+
+/// The settings file `kiln bake` and `kiln render` read beside the scene.
+const SETTINGS_FILE: &str = "kiln.toml";
+
+/// `argv` with the settings of the `kiln.toml` beside the scene of a `bake` or `render`
+/// command inserted as flags right after the subcommand, so that flags on the command line,
+/// which come later, override them (`args_override_self`). Its `[bake]` and `[render]` tables
+/// hold flags by their long names without the dashes (`quality = "preview"`,
+/// `texels-per-unit = 50`, `ambient = true`). `argv` as it is when the command is another, the
+/// arguments do not parse (clap then reports them) or there is no such file; an error naming
+/// the file when it cannot be read or holds what the command does not take.
+fn with_settings_file(mut argv: Vec<OsString>) -> Result<Vec<OsString>, String> {
+    let Ok(cli) = Cli::try_parse_from(&argv) else {
+        return Ok(argv);
+    };
+    let (name, scene) = match &cli.command {
+        Command::Bake(args) => ("bake", &args.scene),
+        Command::Render(args) => ("render", &args.scene),
+        _ => return Ok(argv),
+    };
+    let path = scene.parent().unwrap_or(Path::new("")).join(SETTINGS_FILE);
+    if !path.is_file() {
+        return Ok(argv);
+    }
+    let fail = |what: String| format!("{}: {what}", path.display());
+    let text = std::fs::read_to_string(&path).map_err(|e| fail(format!("cannot read: {e}")))?;
+    let document: toml_edit::DocumentMut = text
+        .parse()
+        .map_err(|e: toml_edit::TomlError| fail(format!("invalid TOML: {}", e.message())))?;
+    for (key, _) in document.iter() {
+        if key != "bake" && key != "render" {
+            return Err(fail(format!(
+                "unknown section or key '{key}' (it holds [bake] and [render] tables)"
+            )));
+        }
+    }
+    let mut flags: Vec<OsString> = Vec::new();
+    if let Some(item) = document.get(name) {
+        let table = item
+            .as_table_like()
+            .ok_or_else(|| fail(format!("'{name}' must be a table ([{name}])")))?;
+        for (key, value) in table.iter() {
+            let value = value
+                .as_value()
+                .ok_or_else(|| fail(format!("[{name}] {key}: not a value")))?;
+            let text = match value {
+                toml_edit::Value::String(s) => s.value().clone(),
+                toml_edit::Value::Integer(i) => i.value().to_string(),
+                toml_edit::Value::Float(f) => f.value().to_string(),
+                toml_edit::Value::Boolean(b) if *b.value() => {
+                    flags.push(format!("--{key}").into());
+                    continue;
+                }
+                toml_edit::Value::Boolean(_) => continue,
+                _ => {
+                    return Err(fail(format!(
+                        "[{name}] {key}: not a string, number or bool"
+                    )))
+                }
+            };
+            if key == "scene" {
+                return Err(fail(format!(
+                    "[{name}] scene: give the scene on the command line"
+                )));
+            }
+            flags.push(format!("--{key}").into());
+            flags.push(text.into());
+        }
+    }
+    if flags.is_empty() {
+        return Ok(argv);
+    }
+    // The settings alone must parse, so that an error names the file rather than a flag the
+    // user never typed.
+    let alone = [OsString::from("kiln"), OsString::from(name)]
+        .into_iter()
+        .chain(flags.iter().cloned());
+    if let Err(e) = Cli::try_parse_from(alone) {
+        let message = one_line(&e);
+        let message = message.strip_prefix("error: ").unwrap_or(&message);
+        return Err(fail(format!("[{name}]: {message}")));
+    }
+    if !cli.quiet {
+        let shown: Vec<String> = flags
+            .iter()
+            .map(|f| f.to_string_lossy().into_owned())
+            .collect();
+        eprintln!("settings from {}: {}", path.display(), shown.join(" "));
+    }
+    let at = subcommand_index(&argv).map_or(argv.len(), |i| i + 1);
+    argv.splice(at..at, flags);
+    Ok(argv)
+}
+
+/// Index of the subcommand in `argv`: the first argument that is neither a global flag
+/// (`--quiet`, `-q`, `--threads N`, `--threads=N`) nor its value.
+fn subcommand_index(argv: &[OsString]) -> Option<usize> {
+    let mut i = 1;
+    while let Some(arg) = argv.get(i) {
+        let arg = arg.to_string_lossy();
+        match arg.as_ref() {
+            "--quiet" | "-q" => i += 1,
+            "--threads" => i += 2,
+            a if a.starts_with("--threads=") => i += 1,
+            _ => return Some(i),
+        }
+    }
+    None
+}
+
 fn main() -> ExitCode {
     // Ctrl-C or SIGTERM mid-bake: remove the unfinished output folder (the previous output
     // was never touched) and exit as an interrupted process does (128 + SIGINT).
@@ -206,7 +357,14 @@ fn main() -> ExitCode {
         kiln::output::remove_unfinished();
         std::process::exit(130);
     });
-    let cli = match Cli::try_parse() {
+    let argv = match with_settings_file(std::env::args_os().collect()) {
+        Ok(argv) => argv,
+        Err(message) => {
+            eprintln!("kiln: {message}");
+            return ExitCode::from(2);
+        }
+    };
+    let cli = match Cli::try_parse_from(argv) {
         Ok(cli) => cli,
         Err(e)
             if !e.use_stderr()
@@ -215,16 +373,7 @@ fn main() -> ExitCode {
             e.exit()
         }
         Err(e) => {
-            // clap's message and its hints (possible values, tips) on one line, without the
-            // usage that follows them.
-            let text = e.render().to_string();
-            let message: Vec<&str> = text
-                .lines()
-                .map(str::trim)
-                .take_while(|l| !l.starts_with("Usage:") && !l.starts_with("For more information"))
-                .filter(|l| !l.is_empty())
-                .collect();
-            eprintln!("kiln: {} (kiln --help lists the flags)", message.join("; "));
+            eprintln!("kiln: {} (kiln --help lists the flags)", one_line(&e));
             return ExitCode::from(2);
         }
     };

@@ -577,3 +577,71 @@ fn hostile_files_exit_2_with_one_line_and_write_nothing() {
         failures.join("\n")
     );
 }
+
+/// A `kiln.toml` beside the scene sets flags by their long names; flags on the command line
+/// override it; a file with an unknown key, a bad value, a key outside [bake] / [render] or
+/// broken TOML is one line naming the file, exit 2, and nothing is written.
+#[test]
+fn kiln_toml_beside_the_scene_sets_flags_the_command_line_overrides() {
+    let dir = fresh_dir("toml");
+    let scene = dir.join("floor.gltf");
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/data-uri.gltf"),
+        &scene,
+    )
+    .unwrap();
+    let settings = dir.join("kiln.toml");
+    std::fs::write(
+        &settings,
+        "[bake]\nquality = \"preview\"\ntexels-per-unit = 20\nambient = false\n\n[render]\nspp = 4\n",
+    )
+    .unwrap();
+    let bake = |extra: &[&str]| -> serde_json::Value {
+        let output = Command::new(env!("CARGO_BIN_EXE_kiln"))
+            .args(["--quiet", "bake"])
+            .arg(&scene)
+            .args(["--json", "--out"])
+            .arg(dir.join("out"))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        serde_json::from_slice(&output.stdout).unwrap()
+    };
+    let report = bake(&[]);
+    assert_eq!(report["quality"], "preview");
+    assert_eq!(report["atlas"]["texels_per_unit"], 20.0);
+    let report = bake(&["--quality", "default", "--texels-per-unit", "30"]);
+    assert_eq!(report["quality"], "default", "the command line wins");
+    assert_eq!(report["atlas"]["texels_per_unit"], 30.0);
+
+    for (text, names) in [
+        ("[bake]\nqualty = \"preview\"\n", "--qualty"),
+        ("[bake]\nquality = \"fast\"\n", "'fast'"),
+        ("quality = \"preview\"\n", "'quality'"),
+        ("[bake\n", "invalid TOML"),
+        ("[bake]\nscene = \"x.gltf\"\n", "scene"),
+    ] {
+        std::fs::write(&settings, text).unwrap();
+        let out = dir.join("refused");
+        let args = [
+            "bake".to_string(),
+            scene.to_string_lossy().into_owned(),
+            "--out".to_string(),
+            out.to_string_lossy().into_owned(),
+        ];
+        let (code, stderr) = run_kiln(&dir, &args, Duration::from_secs(60));
+        assert_eq!(code, Some(2), "{text:?}: {stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "{text:?}: {stderr}");
+        assert!(
+            stderr.contains("kiln.toml") && stderr.contains(names),
+            "{text:?}: {stderr}"
+        );
+        assert!(!out.exists(), "{text:?}: wrote {}", out.display());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

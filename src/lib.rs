@@ -8,6 +8,7 @@ pub mod math;
 pub mod output;
 pub mod photon;
 pub mod pipeline;
+pub mod probe;
 pub mod radiosity;
 pub mod render;
 pub mod scene;

@@ -160,6 +160,13 @@ struct BakeArgs {
     /// Indirect light: final gathering, or the photon density estimate (fast preview).
     #[arg(long, value_enum, default_value_t = PhotonIndirect::Gather)]
     indirect: PhotonIndirect,
+    /// Also bake L2 spherical-harmonic light probes for dynamic objects into probes.json.
+    #[arg(long)]
+    probes: bool,
+    /// Most light-probe candidates, 1 to 1048576 (the grid stops refining before it passes
+    /// this).
+    #[arg(long, default_value_t = pipeline::DEFAULT_MAX_PROBES, allow_negative_numbers = true)]
+    max_probes: u32,
 }
 
 /// A count such as `--photons`: an integer, or a whole number in scientific notation (`1e6`).
@@ -249,6 +256,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 tolerance: args.tolerance,
                 ambient: args.ambient,
                 force: args.force,
+                probes: args.probes,
+                max_probes: args.max_probes,
                 ..BakeOptions::new(args.scene)
             };
             opts.validate()?;

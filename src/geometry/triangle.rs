@@ -60,6 +60,29 @@ impl Triangle {
         ((d22 * d1 - d12 * d2) / det, (d11 * d2 - d12 * d1) / det)
     }
 
+    /// Whether the triangle and the closed axis-aligned box `min`..`max` share a point, by
+    /// the separating-axis test (Akenine-Möller 2001): the box's three face normals, the
+    /// triangle's normal and the nine cross products of box axes with triangle edges. Touching
+    /// counts as overlapping.
+    pub fn overlaps_box(&self, min: Vec3, max: Vec3) -> bool {
+        let centre = (min + max) * 0.5;
+        let half = (max - min) * 0.5;
+        let v = [self.v0 - centre, self.v1 - centre, self.v2 - centre];
+        let edges = [v[1] - v[0], v[2] - v[1], v[0] - v[2]];
+        // The projections of the triangle onto `axis` all lie beyond the box's radius on it.
+        let separated = |axis: Vec3| {
+            let p = v.map(|c| c.dot(axis));
+            let r = half.dot(axis.abs());
+            p[0].min(p[1]).min(p[2]) > r || p[0].max(p[1]).max(p[2]) < -r
+        };
+        let box_axes = [Vec3::X, Vec3::Y, Vec3::Z];
+        !(box_axes.into_iter().any(separated)
+            || separated(edges[0].cross(edges[1]))
+            || box_axes
+                .into_iter()
+                .any(|a| edges.into_iter().any(|e| separated(a.cross(e)))))
+    }
+
     /// Whether the ray hits this triangle at 0 < t < `t_max`: the distance and the
     /// barycentrics (b1, b2). Both faces count. Degenerate triangles are never hit.
     ///

@@ -16,6 +16,10 @@ pub enum Domain {
     Light = 4,
     Patch = 5,
     Test = 6,
+    /// A candidate light probe's validity rays, keyed by candidate.
+    ProbePlacement = 7,
+    /// A light probe's transport rays, keyed by probe.
+    Probe = 8,
 }
 
 /// A PCG-style generator (64-bit LCG state, xorshift-multiply output) opened at a counter.

@@ -1,6 +1,6 @@
 //! The one place the stages are wired together: `kiln bake` runs
-//! load → atlas → texels → photons and/or radiosity → light maps → output, each stage with a
-//! progress bar, its time and peak memory in the report.
+//! load → atlas → texels → photons and/or radiosity → light maps → (with `--probes`) light
+//! probes → output, each stage with a progress bar, its time and peak memory in the report.
 
 mod baked;
 mod compare;
@@ -28,10 +28,14 @@ use crate::lightmap::{AtlasSettings, DEFAULT_TEXELS_PER_UNIT};
 use crate::math::Rgb;
 use crate::output::{self, OutputDir, RgbaImage};
 use crate::photon::{trace_photons, PhotonSettings};
+use crate::probe::{ProbeFile, ProbeSettings};
 use crate::radiosity::{FormFactorMethod, RadiositySettings, Solver};
 use crate::scene::{DirectSampling, Scene};
 use serde_json::json;
 use std::path::{Path, PathBuf};
+
+/// Probe candidates at most when `--max-probes` is not given: the Cornell box takes 2584.
+pub const DEFAULT_MAX_PROBES: u32 = 4096;
 
 /// Which global-illumination method fills the light maps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
@@ -67,6 +71,8 @@ pub struct QualitySettings {
     /// Most texels of surface the default density gives a scene: larger scenes get a
     /// proportionally lower density (see [`default_density`]).
     pub texel_budget: f64,
+    /// Sphere rays per light probe (`--probes`).
+    pub probe_rays: u32,
 }
 
 impl Quality {
@@ -83,6 +89,7 @@ impl Quality {
                 samples_per_texel: 2,
                 cache_spacing: 4,
                 texel_budget: 1.0e6,
+                probe_rays: 256,
             },
             Quality::Default => QualitySettings {
                 photons: 300_000,
@@ -95,6 +102,7 @@ impl Quality {
                 samples_per_texel: 4,
                 cache_spacing: 4,
                 texel_budget: 4.0e6,
+                probe_rays: 1024,
             },
             Quality::Production => QualitySettings {
                 photons: 2_000_000,
@@ -107,6 +115,7 @@ impl Quality {
                 samples_per_texel: 8,
                 cache_spacing: 2,
                 texel_budget: 16.0e6,
+                probe_rays: 4096,
             },
         }
     }
@@ -140,6 +149,10 @@ pub struct BakeOptions {
     pub ambient: bool,
     /// Replace whatever lies at the output folder, also what kiln did not write.
     pub force: bool,
+    /// Also bake L2 SH light probes into `probes.json`.
+    pub probes: bool,
+    /// Most probe candidates (`--max-probes`).
+    pub max_probes: u32,
 }
 
 impl BakeOptions {
@@ -163,6 +176,8 @@ impl BakeOptions {
             tolerance: radiosity.tolerance,
             ambient: radiosity.ambient,
             force: false,
+            probes: false,
+            max_probes: DEFAULT_MAX_PROBES,
         }
     }
 
@@ -359,6 +374,26 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
     }
     drop(photon_maps);
 
+    // Probes read the light map the .glb carries: photon mapping's, else radiosity's.
+    let probe_file = if opts.probes {
+        let (_, map) = &maps_written[0];
+        let lookup = LightmapLookup::new(
+            map.width,
+            map.height,
+            map.rgba(Component::Total, atlas_settings.padding),
+            scene_atlas.triangle_uvs(&scene),
+        );
+        let settings = ProbeSettings {
+            max_probes: opts.max_probes,
+            rays: q.probe_rays,
+        };
+        let (file, probe_report) = bake_probes(&scene, &lookup, &settings, opts.seed, progress);
+        report["probes"] = probe_report;
+        Some(file)
+    } else {
+        None
+    };
+
     let stage = progress.stage("output", 0);
     for (method, lightmap) in &maps_written {
         write_lightmaps(&dir, method, lightmap, atlas_settings.padding)?;
@@ -377,6 +412,10 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
     .map_err(|e| Error::output(&glb_path, e))?;
     report["glb"] =
         json!({ "lightmap_intensity": glb.lightmap_intensity, "bytes": glb.byte_length });
+    if let Some(file) = &probe_file {
+        let path = dir.join("probes.json");
+        output::write_report(&path, file).map_err(|e| Error::output(&path, e))?;
+    }
     progress.finish(stage);
     report["stages"] = json!(progress.timings);
     report["seconds"] = json!(progress.timings.iter().map(|t| t.seconds).sum::<f64>());
@@ -388,6 +427,51 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
         run_compare(&out, progress)?;
     }
     Ok(Baked { out, report })
+}
+
+/// Places and bakes the light probes of `scene` from its total light map `lookup` (stages
+/// "probe place" and "probes"): the file to write and the report's "probes" entry.
+fn bake_probes(
+    scene: &Scene,
+    lookup: &LightmapLookup,
+    settings: &ProbeSettings,
+    seed: u64,
+    progress: &mut Progress,
+) -> (ProbeFile, serde_json::Value) {
+    let stage = progress.stage("probe place", 0);
+    let placement = crate::probe::place(scene, settings, seed);
+    progress.finish(stage);
+    let stage = progress.stage("probes", placement.positions.len() as u64);
+    let counter = stage.counter();
+    let baked = crate::probe::bake_probes(
+        scene,
+        lookup,
+        &placement.positions,
+        settings,
+        seed,
+        &counter,
+    );
+    drop(counter);
+    let seconds = progress.finish(stage);
+    progress.note(&format!(
+        "{} light probes ({} candidates, {} inside solids dropped, {} refinement levels), \
+         {:.2} Mrays/s",
+        baked.probes.len(),
+        placement.candidates,
+        placement.inside_solids,
+        placement.levels,
+        baked.rays as f64 / seconds.max(1e-9) / 1e6
+    ));
+    let report = json!({
+        "settings": settings,
+        "count": baked.probes.len(),
+        "candidates": placement.candidates,
+        "inside_solids": placement.inside_solids,
+        "levels": placement.levels,
+        "rays_per_probe": baked.rays_per_probe,
+        "rays": baked.rays,
+    });
+    (ProbeFile::new(&baked), report)
 }
 
 /// Writes as black the texels of `map` whose direct or indirect irradiance or noise is not

@@ -21,6 +21,9 @@ pub const MAX_HEMICUBE: usize = 2048;
 /// Most radiosity patches (about 200 bytes each with the solver's per-patch state).
 pub const MAX_PATCHES: u64 = 1 << 20;
 
+/// Most light-probe candidates (`--max-probes`): 2^20 probes take about 100 MB of JSON.
+pub const MAX_PROBES: u64 = 1 << 20;
+
 /// Most light-map texels of surface a `--texels-per-unit` may ask for (4 × the production
 /// preset's budget).
 pub const MAX_TEXELS: f64 = 64.0e6;
@@ -94,6 +97,7 @@ impl BakeOptions {
             MAX_ATLAS as u64,
         )?;
         positive("--patch-size", self.patch_size)?;
+        in_range("--max-probes", self.max_probes as u64, 1, MAX_PROBES)?;
         if self.hemicube < 2 || self.hemicube > MAX_HEMICUBE || self.hemicube % 2 == 1 {
             return Err(Error::setting(
                 "--hemicube",

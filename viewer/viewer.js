@@ -5,7 +5,9 @@
 // and how many atlas pages the bake has; scene.glb holds the geometry, the materials and one
 // 8-bit light-map texture per page (MOZ_lightmap, read by moz-lightmap.js); the switches load
 // the float pages METHOD/COMPONENT[-PAGE].exr instead, page by page, each primitive keeping
-// the page its material points at (the texture's extras.kiln.page).
+// the page its material points at (the texture's extras.kiln.page). A bake made with
+// `--probes` also has probes.json: a white Lambert sphere, drawn in a second pass over the
+// light-mapped scene, is lit by a three.js LightProbe holding the SH of its 8 nearest probes.
 
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
@@ -21,7 +23,7 @@ const statusLine = document.getElementById( 'status' );
 const images = document.getElementById( 'images' );
 
 /** What the page shows, for a person and for tests (`window.kilnViewer`). */
-const state = { ready: false, error: null, pages: 0, methods: [], lightMapped: 0, pagesShown: [], source: 'glb', component: 'total', material: 'lambert' };
+const state = { ready: false, error: null, pages: 0, methods: [], lightMapped: 0, pagesShown: [], source: 'glb', component: 'total', material: 'lambert', probes: 0, probeObject: false };
 window.kilnViewer = state;
 
 function setStatus( text, isError = false ) {
@@ -223,6 +225,91 @@ function showImages( which, report ) {
 
 }
 
+// ------------------------------------------------------------------ light probes
+
+/** Probes nearest a point whose SH the LightProbe blends. */
+const BLEND = 8;
+
+/**
+ * The probes of probes.json and a sphere lit by them. The sphere lives in a scene of its own,
+ * so that the LightProbe lights it alone and not the light-mapped surfaces too.
+ */
+class ProbeLitSphere {
+
+	constructor( file ) {
+
+		const probes = file.probes;
+		this.count = probes.length;
+		this.positions = new Float32Array( probes.flatMap( ( p ) => p.position ) );
+		this.sh = new Float32Array( probes.flatMap( ( p ) => p.sh.flat() ) ); // 27 per probe
+		this.min = new THREE.Vector3( Infinity, Infinity, Infinity );
+		this.max = new THREE.Vector3( - Infinity, - Infinity, - Infinity );
+		for ( const p of probes ) {
+
+			this.min.min( new THREE.Vector3( ...p.position ) );
+			this.max.max( new THREE.Vector3( ...p.position ) );
+
+		}
+
+		this.scene = new THREE.Scene();
+		this.probe = new THREE.LightProbe();
+		const radius = Math.max( this.max.distanceTo( this.min ) * 0.03, 1e-3 );
+		this.mesh = new THREE.Mesh(
+			new THREE.SphereGeometry( radius, 48, 24 ),
+			new THREE.MeshLambertMaterial( { color: new THREE.Color( 0.8, 0.8, 0.8 ) } ),
+		);
+		this.scene.add( this.probe, this.mesh );
+
+	}
+
+	/** The slider fractions (0 to 1 across the probes' bounds) of the probe nearest their centre. */
+	startFractions() {
+
+		const centre = this.min.clone().add( this.max ).multiplyScalar( 0.5 );
+		const [ nearest ] = this.nearest( centre, 1 );
+		const p = new THREE.Vector3().fromArray( this.positions, 3 * nearest );
+		const size = this.max.clone().sub( this.min );
+		return [ 'x', 'y', 'z' ].map( ( a ) => size[ a ] > 0 ? ( p[ a ] - this.min[ a ] ) / size[ a ] : 0.5 );
+
+	}
+
+	/** Indices of the `k` probes nearest `point`. */
+	nearest( point, k ) {
+
+		const d2 = new Float32Array( this.count );
+		for ( let i = 0; i < this.count; i ++ ) {
+
+			const dx = this.positions[ 3 * i ] - point.x, dy = this.positions[ 3 * i + 1 ] - point.y, dz = this.positions[ 3 * i + 2 ] - point.z;
+			d2[ i ] = dx * dx + dy * dy + dz * dz;
+
+		}
+
+		return [ ...d2.keys() ].sort( ( a, b ) => d2[ a ] - d2[ b ] ).slice( 0, k );
+
+	}
+
+	/** Moves the sphere to fractions `f` of the probes' bounds and blends the nearest probes' SH there, weighted by 1/d². */
+	moveTo( f ) {
+
+		const point = new THREE.Vector3( ...f ).multiply( this.max.clone().sub( this.min ) ).add( this.min );
+		this.mesh.position.copy( point );
+		const blend = new Float32Array( 27 );
+		let total = 0;
+		for ( const i of this.nearest( point, BLEND ) ) {
+
+			const d2 = point.distanceToSquared( new THREE.Vector3().fromArray( this.positions, 3 * i ) );
+			const w = 1 / ( d2 + 1e-8 );
+			total += w;
+			for ( let c = 0; c < 27; c ++ ) blend[ c ] += w * this.sh[ 27 * i + c ];
+
+		}
+
+		this.probe.sh.fromArray( blend.map( ( v ) => v / total ) );
+
+	}
+
+}
+
 // ------------------------------------------------------------------ main
 
 async function main() {
@@ -268,6 +355,21 @@ async function main() {
 	resize();
 	goHome();
 
+	// Light probes, when the bake has them (report.json says so, and nothing is fetched otherwise).
+	const sphere = report.probes === undefined ? null : new ProbeLitSphere( await fetchJson( new URL( 'probes.json', bake ).href ) );
+	if ( sphere !== null ) {
+
+		state.probes = sphere.count;
+		document.getElementById( 'probe-panel' ).hidden = false;
+		document.getElementById( 'probe-note' ).textContent = `${ sphere.count } probes (probes.json); the sphere takes the SH of the ${ BLEND } nearest`;
+		sphere.startFractions().forEach( ( f, i ) => {
+
+			form.elements[ `probe-${ 'xyz'[ i ] }` ].value = f;
+
+		} );
+
+	}
+
 	const glbMethod = state.methods[ 0 ]; // the .glb carries the photon maps when there are some
 	const sourceNote = document.getElementById( 'source-note' );
 	const enable = ( name, value, on ) => {
@@ -302,6 +404,13 @@ async function main() {
 		}[ state.source ] + ( unnumbered ? '; this scene.glb does not number its pages: bake again to switch maps' : '' );
 
 		for ( const { mesh, entry } of meshes ) mesh.material = state.material === 'lambert' ? entry.lambert : entry.standard;
+		if ( sphere !== null ) {
+
+			state.probeObject = form.elements[ 'probe-object' ].checked;
+			sphere.mesh.visible = state.probeObject;
+			sphere.moveTo( [ 'x', 'y', 'z' ].map( ( a ) => Number( form.elements[ `probe-${ a }` ].value ) ) );
+
+		}
 
 		const call = ++ applied;
 		const entries = [ ...lightMapped.values() ];
@@ -328,7 +437,16 @@ async function main() {
 	}
 
 	// Drawn when something changes, not every frame: a still view costs nothing.
-	const draw = () => renderer.render( scene, camera );
+	const draw = () => {
+
+		renderer.render( scene, camera );
+		if ( sphere === null || ! state.probeObject ) return;
+		// Over the scene, with its depth buffer: the walls still hide the sphere behind them.
+		renderer.autoClear = false;
+		renderer.render( sphere.scene, camera );
+		renderer.autoClear = true;
+
+	};
 	controls.addEventListener( 'change', draw );
 	form.addEventListener( 'input', () => apply().then( draw ).catch( fail ) );
 	document.getElementById( 'reset' ).addEventListener( 'click', () => {

@@ -65,7 +65,7 @@ impl Cell {
                     .triangles
                     .iter()
                     .copied()
-                    .filter(|&t| scene.triangles[t as usize].overlaps_box(min, max))
+                    .filter(|&t| touches(scene, t, min, max))
                     .collect();
                 Cell {
                     min,
@@ -171,21 +171,23 @@ fn base_cells(scene: &Scene, min: Vec3, dims: UVec3, cell: Vec3) -> Vec<Cell> {
         })
         .collect();
     let last = dims - UVec3::ONE;
-    let to_cell = |p: Vec3| {
-        ((p - min) / cell)
+    // The cell holding `p` (in cells from `min`, shifted by `margin`): a triangle on a cell
+    // boundary reaches the cells on both sides, as `touches` has it.
+    let to_cell = |p: Vec3, margin: f32| {
+        ((p - min) / cell + margin)
             .floor()
             .max(Vec3::ZERO)
             .as_uvec3()
             .min(last)
     };
     for (id, t) in scene.triangles.iter().enumerate() {
-        let lo = to_cell(t.v0.min(t.v1).min(t.v2));
-        let hi = to_cell(t.v0.max(t.v1).max(t.v2));
+        let lo = to_cell(t.v0.min(t.v1).min(t.v2), -1e-3);
+        let hi = to_cell(t.v0.max(t.v1).max(t.v2), 1e-3);
         for z in lo.z..=hi.z {
             for y in lo.y..=hi.y {
                 for x in lo.x..=hi.x {
                     let c = &mut cells[index(UVec3::new(x, y, z))];
-                    if t.overlaps_box(c.min, c.max) {
+                    if touches(scene, id as u32, c.min, c.max) {
                         c.triangles.push(id as u32);
                     }
                 }
@@ -193,6 +195,14 @@ fn base_cells(scene: &Scene, min: Vec3, dims: UVec3, cell: Vec3) -> Vec<Cell> {
         }
     }
     cells
+}
+
+/// Whether triangle `t` touches the cell `min`..`max` grown by a thousandth of its size, so
+/// that geometry lying exactly on a cell's face, edge or corner (a wall on the grid's bounds)
+/// counts as touching it whatever the rounding of the separating-axis test.
+fn touches(scene: &Scene, t: u32, min: Vec3, max: Vec3) -> bool {
+    let pad = (max - min) * 1e-3;
+    scene.triangles[t as usize].overlaps_box(min - pad, max + pad)
 }
 
 /// Whether point `p` lies inside a solid: more than [`MAX_BACK_FACE_FRACTION`] of

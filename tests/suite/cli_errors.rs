@@ -145,6 +145,8 @@ fn cases() -> Vec<Case> {
         case(bake("--texels-per-unit 100000"), "--texels-per-unit"),
         case(bake("--max-atlas 0"), "--max-atlas"),
         case(bake("--max-atlas 100000"), "--max-atlas"),
+        case(bake("--probes --max-probes 0"), "--max-probes"),
+        case(bake("--probes --max-probes 2000000"), "--max-probes"),
         case(bake("--threads 100000"), "--threads"),
         case(bake("--threads 0"), "--threads"),
         case(render("--width 100000 --height 100000"), "--width"),

@@ -18,6 +18,7 @@ mod lightmap_atlas;
 mod material;
 mod output;
 mod photon;
+mod probes;
 mod radiosity;
 mod render;
 mod sampling;

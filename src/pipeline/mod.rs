@@ -34,7 +34,7 @@ use crate::scene::{DirectSampling, Scene};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
-/// Probe candidates at most when `--max-probes` is not given: the Cornell box takes 2584.
+/// Probe candidates at most when `--max-probes` is not given: the Cornell box takes 2829.
 pub const DEFAULT_MAX_PROBES: u32 = 4096;
 
 /// Which global-illumination method fills the light maps.

@@ -20,7 +20,7 @@
 //!    rays ([`ProbeSettings::rays`]). A ray that meets a surface brings back its outgoing
 //!    radiance: the emission of an emitter's emitting side (so area lights are seen by the
 //!    rays that hit them), plus albedo·E/π of its diffuse part with E the bake's total light
-//!    map ([`LightmapLookup`], exactly as the renderer reads it), plus its mirror and glass
+//!    map ([`crate::lightmap::lookup::LightmapLookup`], exactly as the renderer reads it), plus its mirror and glass
 //!    parts by following one ray sampled from each lobe (at most 8 bounces). Light maps made
 //!    by photon mapping or by radiosity serve alike, and probes and maps agree. A ray that
 //!    escapes brings nothing (kiln has no sky). Point, spot and directional lights are deltas
@@ -45,9 +45,6 @@ pub use bake::{bake_probes, Probe, ProbeBake};
 pub use file::{ProbeFile, ProbeRecord};
 pub use placement::{place, Placement, MAX_BACK_FACE_FRACTION};
 pub use sh::ShRadiance;
-
-#[cfg(doc)]
-use crate::lightmap::lookup::LightmapLookup;
 
 /// How many probes, and how much work each.
 #[derive(Clone, Copy, Debug, serde::Serialize)]

@@ -182,10 +182,12 @@ fn l2_clamped_cosine(cos: f64) -> f64 {
 }
 
 /// One directional light of irradiance E0 = (3, 2, 1) W/m² from a slanted direction l over a
-/// black floor (1 m square, single-sided): no ray brings light back, so each probe above the
-/// floor holds exactly the delta light's projection E0·Y_i(l), and E(n) is E0 times the L2
-/// expansion of max(0, n·l). Probes below the floor are shadowed by it and hold nothing (or
-/// were dropped as behind its back face).
+/// black floor (1 m square, single-sided, at y = 0): no ray brings light back, so each probe
+/// that sees the light holds exactly the delta light's projection E0·Y_i(l), and E(n) is E0
+/// times the L2 expansion of max(0, n·l). Probes below the floor whose line towards the light
+/// crosses the square (worked out here from the geometry) are in its shadow and hold nothing;
+/// those below its edges see the light past it. (Probes right under it are dropped as behind
+/// its back face.)
 ///
 /// The L2 expansion's truncation error, max over θ of |L2(cos θ) − max(0, cos θ)|, is
 /// computed here (3/32 = 0.09375·E0, at θ = 90° and θ = 0°), and every probe's E(n) over 100
@@ -219,10 +221,14 @@ fn one_distant_light_gives_the_l2_clamped_cosine() {
     println!("L2 truncation error of the clamped cosine: {truncation:.5} × E0");
     assert!(truncation > 0.09 && truncation < 0.1, "{truncation}");
 
-    let (above, below): (Vec<_>, Vec<_>) = probes.iter().partition(|(p, _)| p.y > 0.0);
-    assert!(above.len() > 200, "{} probes above the floor", above.len());
+    let shadowed = |p: Vec3| {
+        let on_floor = p + l * (-p.y / l.y);
+        p.y < 0.0 && on_floor.x.abs() < 0.5 && on_floor.z.abs() < 0.5
+    };
+    let (dark, lit): (Vec<_>, Vec<_>) = probes.iter().partition(|(p, _)| shadowed(*p));
+    assert!(lit.len() > 200, "{} probes see the light", lit.len());
     let mut worst = 0.0f64;
-    for (p, sh) in &above {
+    for (p, sh) in &lit {
         for (got, want) in sh.coefficients.iter().zip(exact.coefficients) {
             for (g, w) in [(got.r, want.r), (got.g, want.g), (got.b, want.b)] {
                 assert!(
@@ -245,14 +251,17 @@ fn one_distant_light_gives_the_l2_clamped_cosine() {
         }
     }
     println!(
-        "{} probes above the floor, worst |E − E0 max(0, n·l)| = {worst:.5} × E0",
-        above.len()
+        "{} probes see the light, {} in the floor's shadow; worst |E − E0 max(0, n·l)| = \
+         {worst:.5} × E0",
+        lit.len(),
+        dark.len()
     );
     assert!(worst > 0.9 * truncation);
-    for (p, sh) in &below {
+    assert!(!dark.is_empty());
+    for (p, sh) in &dark {
         assert!(
             sh.coefficients.iter().all(|c| c.is_black()),
-            "probe at {p} below the floor: {sh:?}"
+            "probe at {p} in the floor's shadow: {sh:?}"
         );
     }
 }

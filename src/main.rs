@@ -190,6 +190,13 @@ struct BakeArgs {
     /// Indirect light: final gathering, or the photon density estimate (fast preview).
     #[arg(long, value_enum, default_value_t = PhotonIndirect::Gather)]
     indirect: PhotonIndirect,
+    /// Also bake L2 spherical-harmonic light probes for dynamic objects into probes.json.
+    #[arg(long)]
+    probes: bool,
+    /// Most light-probe candidates, 1 to 1048576 (the grid stops refining before it passes
+    /// this).
+    #[arg(long, default_value_t = pipeline::DEFAULT_MAX_PROBES, allow_negative_numbers = true)]
+    max_probes: u32,
     /// How scene.glb stores the light maps: dithered sRGB (any engine), or RGBM (8 bits of
     /// precision over a 255× wider range; needs a decoder that multiplies by alpha, such as
     /// viewer/moz-lightmap.js).
@@ -424,6 +431,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 ambient: args.ambient,
                 force: args.force,
                 glb_encoding: args.glb_encoding.into(),
+                probes: args.probes,
+                max_probes: args.max_probes,
                 ..BakeOptions::new(args.scene)
             };
             opts.validate()?;

@@ -32,7 +32,7 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 /// One preview bake of the shipped Cornell box for every test here: both methods (so the
-/// comparison maps exist) and 256² pages, which gives it 7 atlas pages. It runs with `--json`,
+/// comparison maps exist), 256² pages, which gives it 7 atlas pages, and light probes. It runs with `--json`,
 /// whose stdout must be the report.json it wrote.
 fn bake() -> &'static Path {
     static BAKE: OnceLock<PathBuf> = OnceLock::new();
@@ -48,6 +48,7 @@ fn bake() -> &'static Path {
                 "both",
                 "--max-atlas",
                 "256",
+                "--probes",
             ])
             .arg("--out")
             .arg(&out)
@@ -326,7 +327,8 @@ fn engine_view(script: &str, args: &[&std::ffi::OsStr]) -> serde_json::Value {
 }
 
 /// In Chromium, the viewer of a 7-page bake uses every page and every light-map switch works:
-/// no failed request, no page error, and the view darkens as it should.
+/// no failed request, no page error, and the view darkens as it should. The bake has probes:
+/// the probe-lit sphere shows (hiding it changes its pixels).
 #[test]
 fn viewer_in_chromium_switches_every_light_map_on_every_page() {
     if browser_tools().is_none() || !viewer_installed() {
@@ -344,6 +346,13 @@ fn viewer_in_chromium_switches_every_light_map_on_every_page() {
     assert!(pages >= 3, "a multi-page bake: {pages}");
     let shown: Vec<u64> = serde_json::from_value(result["pagesShown"].clone()).unwrap();
     assert_eq!(shown, (0..pages).collect::<Vec<_>>(), "every page in use");
+    let probes = &result["probeView"];
+    assert!(probes["probes"].as_u64().unwrap() > 100, "{probes}");
+    // The sphere covers about 0.3 % of the 640 × 480 canvas at its default place.
+    assert!(
+        probes["changed"].as_f64().unwrap() > 1e-3,
+        "the probe-lit sphere shows: {probes}"
+    );
     let mean = |source: &str, component: &str| {
         result["views"]
             .as_array()

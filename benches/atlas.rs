@@ -145,16 +145,16 @@ fn cornell(c: &mut Criterion) {
     let ids = triangle_ids(&meshes);
     let geometry = single_geometry(&meshes, &ids);
     let probe = |o: Vec3, d: Vec3, t: f32| brute_force_probe(&triangles, o, d, t);
-    let covered = rasterize(&atlas, &geometry, 4, &probe).covered_count();
+    let covered = rasterize(&atlas, &geometry, 4, &probe, &|_| {}).covered_count();
     group.throughput(Throughput::Elements(covered as u64));
     for spt in [1, 4] {
         group.bench_with_input(BenchmarkId::new("rasterise", spt), &spt, |b, &spt| {
-            b.iter(|| rasterize(&atlas, &geometry, spt, &probe))
+            b.iter(|| rasterize(&atlas, &geometry, spt, &probe, &|_| {}))
         });
     }
     // The same without the brute-force probe's cost (36 triangles a ray).
     group.bench_function("rasterise_no_probe_hits/4", |b| {
-        b.iter(|| rasterize(&atlas, &geometry, 4, &no_hit))
+        b.iter(|| rasterize(&atlas, &geometry, 4, &no_hit, &|_| {}))
     });
     group.finish();
 }
@@ -207,7 +207,7 @@ fn city_bench(c: &mut Criterion) {
                 })
         })
         .collect();
-    let covered = rasterize(&atlas, &geometry, 4, &no_hit).covered_count();
+    let covered = rasterize(&atlas, &geometry, 4, &no_hit, &|_| {}).covered_count();
     eprintln!(
         "city: {} types, {drawn} drawn triangles, atlas {} × {} × {} pages, {covered} covered texels",
         city.types.len(),
@@ -217,7 +217,7 @@ fn city_bench(c: &mut Criterion) {
     );
     group.throughput(Throughput::Elements(covered as u64));
     group.bench_function("rasterise_4spp_no_probe_hits", |b| {
-        b.iter(|| rasterize(&atlas, &geometry, 4, &no_hit))
+        b.iter(|| rasterize(&atlas, &geometry, 4, &no_hit, &|_| {}))
     });
     group.finish();
 }

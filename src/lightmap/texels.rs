@@ -24,6 +24,7 @@
 
 use glam::{DVec2, Vec3};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use super::atlas::Atlas;
 
@@ -198,6 +199,9 @@ struct Piece {
     centroid: DVec2,
 }
 
+/// The part of [`rasterize`]'s progress reached once the fragments are sorted.
+const FRAGMENTS_SHARE: f32 = 0.25;
+
 /// Rasterises every instance's charts into texel samples.
 ///
 /// Texels lying inside one triangle get one sample at their centre; texels on
@@ -205,7 +209,7 @@ struct Piece {
 /// to a square grid), each inside a triangle and weighted by the area it
 /// stands for. Samples behind or inside nearby geometry are moved out or
 /// dropped using `probe` (see the module notes). Each `(mesh, instance)` pair
-/// should appear at most once.
+/// should appear at most once. `progress` gets the fraction done (0 to 1).
 ///
 /// # Panics
 /// If an instance names a mesh or instance the atlas lacks, its positions or
@@ -216,6 +220,7 @@ pub fn rasterize(
     instances: &[InstanceGeometry],
     samples_per_texel: u32,
     probe: &RayProbeFn,
+    progress: &(dyn Fn(f32) + Sync),
 ) -> TexelLayout {
     let grid = (samples_per_texel.max(1) as f64).sqrt().ceil() as u32;
     let raster = Raster {
@@ -228,6 +233,8 @@ pub fn rasterize(
     }
     let mut fragments = raster.fragments();
     fragments.par_sort_unstable();
+    // Fragments and their sort take about a quarter of the time, the texels the rest.
+    progress(FRAGMENTS_SHARE);
 
     // Runs of fragments on one texel.
     let mut runs = Vec::new();
@@ -238,9 +245,14 @@ pub fn rasterize(
             start = i;
         }
     }
+    let done = AtomicUsize::new(0);
     let tasks: Vec<(Vec<TexelRecord>, Vec<TexelSample>)> = runs
         .par_chunks(TEXELS_PER_TASK)
         .map(|chunk| {
+            let finished = done.fetch_add(chunk.len(), Ordering::Relaxed) + chunk.len();
+            progress(
+                FRAGMENTS_SHARE + (1.0 - FRAGMENTS_SHARE) * finished as f32 / runs.len() as f32,
+            );
             let mut texels = Vec::with_capacity(chunk.len());
             let mut samples = Vec::new();
             let mut scratch = Vec::new();

@@ -24,6 +24,7 @@ use glam::Vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
 use std::f32::consts::{FRAC_1_PI, PI};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Irradiance estimated once at a subset of the global photons, so that a final-gather lookup
 /// is a nearest-neighbour query instead of a k-NN estimate.
@@ -104,11 +105,23 @@ const SHORT_RAY_DIRECT: DirectSampling = DirectSampling {
 
 impl PrecomputedIrradiance {
     /// Estimates the total irradiance (all paths) at every `every`-th photon of `global`, in
-    /// parallel.
-    pub fn compute(global: &PhotonMap, every: usize, settings: &EstimateSettings) -> Self {
+    /// parallel; `progress` gets the fraction done (0 to 1) as chunks of sites finish.
+    pub fn compute(
+        global: &PhotonMap,
+        every: usize,
+        settings: &EstimateSettings,
+        progress: &(dyn Fn(f32) + Sync),
+    ) -> Self {
+        const CHUNK: usize = 4096;
         let sites: Vec<_> = global.photons().iter().step_by(every.max(1)).collect();
+        let done = AtomicUsize::new(0);
         let points: Vec<PrecomputedPoint> = sites
-            .par_iter()
+            .par_chunks(CHUNK)
+            .flat_map_iter(|chunk| {
+                let finished = done.fetch_add(chunk.len(), Ordering::Relaxed) + chunk.len();
+                progress(finished as f32 / sites.len() as f32);
+                chunk.iter()
+            })
             .map(|ph| {
                 let [all, indirect] = global.irradiances(
                     ph.position(),
@@ -207,12 +220,14 @@ pub struct Gathered {
 
 impl PhotonMaps {
     /// Precomputes the irradiance at every `every`-th global photon (Christensen uses every
-    /// 4th) with the global estimate settings, for [`PhotonMaps::gather_indirect`].
-    pub fn precompute_irradiance(&mut self, every: usize) {
+    /// 4th) with the global estimate settings, for [`PhotonMaps::gather_indirect`];
+    /// `progress` gets the fraction done.
+    pub fn precompute_irradiance(&mut self, every: usize, progress: &(dyn Fn(f32) + Sync)) {
         self.irradiance = Some(PrecomputedIrradiance::compute(
             &self.global,
             every,
             &self.global_estimate,
+            progress,
         ));
     }
 

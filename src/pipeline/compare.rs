@@ -79,7 +79,7 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
         }
     }
     let atlas = BakedAtlas::new(&scene, dir, &report)?;
-    let layout = atlas.scene_atlas.texels(&scene, 1);
+    let layout = atlas.scene_atlas.texels(&scene, 1, &|_| {});
     let first_page = |pixels: &[[f32; 4]]| RgbaImage {
         width: atlas.scene_atlas.atlas.width,
         height: atlas.scene_atlas.atlas.height,
@@ -492,7 +492,7 @@ pub fn photon_convergence(
                     },
                     &|_| {},
                 );
-                maps.precompute_irradiance(4);
+                maps.precompute_irradiance(4, &|_| {});
                 traced = maps;
                 &traced
             };

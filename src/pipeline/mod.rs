@@ -31,6 +31,7 @@ use crate::photon::{trace_photons, PhotonSettings};
 use crate::probe::{ProbeFile, ProbeSettings};
 use crate::radiosity::{FormFactorMethod, RadiositySettings, Solver};
 use crate::scene::{DirectSampling, Scene};
+use rayon::prelude::*;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
@@ -262,8 +263,8 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
     };
     let scene_atlas = unwrap(&scene, &atlas_settings)?;
     progress.finish(stage);
-    let stage = progress.stage("texels", 0);
-    let layout = scene_atlas.texels(&scene, q.samples_per_texel);
+    let stage = progress.stage("texels", 1000);
+    let layout = scene_atlas.texels(&scene, q.samples_per_texel, &stage.fraction());
     progress.finish(stage);
     let covered = layout.covered_count() as u64;
     let bake_settings = BakeSettings {
@@ -308,8 +309,8 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
         drop(counter);
         progress.finish(stage);
         if opts.indirect == PhotonIndirect::Gather {
-            let stage = progress.stage("irradiance", 0);
-            maps.precompute_irradiance(4);
+            let stage = progress.stage("irradiance", 1000);
+            maps.precompute_irradiance(4, &stage.fraction());
             progress.finish(stage);
         }
         // Each of the bake's two half-bakes gathers half the rays; direct light is cheap and
@@ -397,9 +398,16 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
         None
     };
 
-    let stage = progress.stage("output", 0);
+    // Progress in files: per method and page three EXRs, a PNG and the noise EXR; the .glb.
+    let files: u64 = maps_written
+        .iter()
+        .map(|(_, map)| u64::from(map.pages) * LIGHTMAP_FILES_PER_PAGE)
+        .sum::<u64>()
+        + 1;
+    let stage = progress.stage("output", files);
+    let written = stage.counter();
     for (method, lightmap) in &maps_written {
-        write_lightmaps(&dir, method, lightmap, atlas_settings.padding)?;
+        write_lightmaps(&dir, method, lightmap, atlas_settings.padding, &written)?;
     }
     // The .glb carries the photon map when there is one (the radiosity one otherwise), every
     // page of it.
@@ -414,6 +422,8 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
         &glb_path,
     )
     .map_err(|e| Error::output(&glb_path, e))?;
+    written(1);
+    drop(written);
     report["glb"] = json!({ "lightmap_intensity": glb.lightmap_intensity, "encoding": opts.glb_encoding, "bytes": glb.byte_length });
     if let Some(file) = &probe_file {
         let path = dir.join("probes.json");
@@ -637,10 +647,20 @@ pub fn page_images(map: &Lightmap, c: Component, padding: u32) -> Vec<RgbaImage>
         .collect()
 }
 
+/// Files [`write_lightmaps`] writes per atlas page: three EXRs, the PNG preview, noise.exr.
+const LIGHTMAP_FILES_PER_PAGE: u64 = 5;
+
 /// `DIR/<method>/{direct,indirect,total}.exr` (with `-<page>` for pages after the first), the
 /// tone-mapped `total.png` preview, and `noise.exr`: each texel's relative noise in total
-/// light, |A − B|/(A + B) of its two half-bakes, in every channel.
-fn write_lightmaps(dir: &OutputDir, method: &str, map: &Lightmap, padding: u32) -> Result<()> {
+/// light, |A − B|/(A + B) of its two half-bakes, in every channel. The files are written in
+/// parallel, one component's pages at a time; `written` counts them.
+fn write_lightmaps(
+    dir: &OutputDir,
+    method: &str,
+    map: &Lightmap,
+    padding: u32,
+    written: &(dyn Fn(u64) + Sync),
+) -> Result<()> {
     let folder = dir.join(method);
     std::fs::create_dir_all(&folder).map_err(|e| Error::output(&folder, e))?;
     let suffix = |page: usize| {
@@ -651,30 +671,39 @@ fn write_lightmaps(dir: &OutputDir, method: &str, map: &Lightmap, padding: u32) 
         }
     };
     for c in Component::ALL {
-        for (page, img) in page_images(map, c, padding).iter().enumerate() {
-            let path = folder.join(format!("{}{}.exr", c.name(), suffix(page)));
-            output::write_exr(&path, img).map_err(|e| Error::output(&path, e))?;
-            if c == Component::Total {
-                let png = folder.join(format!("total{}.png", suffix(page)));
-                output::write_png_preview(&png, img, output::auto_exposure(img))
-                    .map_err(|e| Error::output(&png, e))?;
-            }
-        }
+        page_images(map, c, padding)
+            .par_iter()
+            .enumerate()
+            .try_for_each(|(page, img)| {
+                let path = folder.join(format!("{}{}.exr", c.name(), suffix(page)));
+                output::write_exr(&path, img).map_err(|e| Error::output(&path, e))?;
+                written(1);
+                if c == Component::Total {
+                    let png = folder.join(format!("total{}.png", suffix(page)));
+                    output::write_png_preview(&png, img, output::auto_exposure(img))
+                        .map_err(|e| Error::output(&png, e))?;
+                    written(1);
+                }
+                Ok::<(), Error>(())
+            })?;
     }
     let n = (map.width * map.height) as usize;
-    for page in 0..map.pages as usize {
-        let noise = RgbaImage {
-            width: map.width,
-            height: map.height,
-            pixels: (page * n..(page + 1) * n)
-                .map(|i| {
-                    let v = map.noise[i];
-                    [v, v, v, if map.covered[i] { 1.0 } else { 0.0 }]
-                })
-                .collect(),
-        };
-        let path = folder.join(format!("noise{}.exr", suffix(page)));
-        output::write_exr(&path, &noise).map_err(|e| Error::output(&path, e))?;
-    }
-    Ok(())
+    (0..map.pages as usize)
+        .into_par_iter()
+        .try_for_each(|page| {
+            let noise = RgbaImage {
+                width: map.width,
+                height: map.height,
+                pixels: (page * n..(page + 1) * n)
+                    .map(|i| {
+                        let v = map.noise[i];
+                        [v, v, v, if map.covered[i] { 1.0 } else { 0.0 }]
+                    })
+                    .collect(),
+            };
+            let path = folder.join(format!("noise{}.exr", suffix(page)));
+            output::write_exr(&path, &noise).map_err(|e| Error::output(&path, e))?;
+            written(1);
+            Ok(())
+        })
 }

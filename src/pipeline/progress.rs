@@ -67,7 +67,8 @@ impl Progress {
             let b = ProgressBar::new(total);
             b.set_style(
                 ProgressStyle::with_template(
-                    "{msg:<12} [{bar:32}] {percent:>3}% {pos}/{len} {elapsed_precise} eta {eta}",
+                    "{msg:<12} [{bar:32}] {percent:>3}% {human_pos}/{human_len} {per_sec} \
+                     {elapsed_precise} eta {eta}",
                 )
                 .expect("valid template")
                 .progress_chars("=> "),

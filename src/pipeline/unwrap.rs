@@ -105,7 +105,12 @@ pub fn unwrap(scene: &Scene, settings: &AtlasSettings) -> crate::error::Result<S
 
 impl SceneAtlas {
     /// Rasterises every instance's charts into texel sample points.
-    pub fn texels(&self, scene: &Scene, samples_per_texel: u32) -> TexelLayout {
+    pub fn texels(
+        &self,
+        scene: &Scene,
+        samples_per_texel: u32,
+        progress: &(dyn Fn(f32) + Sync),
+    ) -> TexelLayout {
         let mut geometry: Vec<WorldInstance> = Vec::new();
         for (m, &p) in self.primitive_of_mesh.iter().enumerate() {
             let prim = &scene.primitives[p as usize];
@@ -153,7 +158,7 @@ impl SceneAtlas {
                 normal: scene.triangles[h.triangle as usize].normal(),
             })
         };
-        rasterize(&self.atlas, &instances, samples_per_texel, &probe)
+        rasterize(&self.atlas, &instances, samples_per_texel, &probe, progress)
     }
 
     /// Where every scene triangle lies in the atlas, in world winding (`None`: not mapped).

@@ -487,6 +487,7 @@ fn zero_area_triangles_do_not_break_the_unwrap() {
         &single_geometry(std::slice::from_ref(&m), &ids),
         4,
         &no_hit,
+        &|_| {},
     );
     assert!(layout.covered_count() > 0);
     assert!(layout
@@ -524,7 +525,7 @@ fn scenes_beyond_max_size_go_on_several_pages() {
     assert_eq!((atlas.width, atlas.height), (256, 256));
     assert_charts_apart(&atlas, 2 * atlas.padding);
     let ids = triangle_ids(&meshes);
-    let layout = rasterize(&atlas, &single_geometry(&meshes, &ids), 1, &no_hit);
+    let layout = rasterize(&atlas, &single_geometry(&meshes, &ids), 1, &no_hit, &|_| {});
     assert_eq!(layout.texel_count(), 256 * 256 * atlas.pages as usize);
 }
 
@@ -581,7 +582,7 @@ fn samples_lie_on_their_triangles_inside_their_texels() {
     meshes.push(curved_wall(12));
     let atlas = build_atlas(&single_inputs(&meshes), &AtlasSettings::default()).unwrap();
     let ids = triangle_ids(&meshes);
-    let layout = rasterize(&atlas, &single_geometry(&meshes, &ids), 4, &no_hit);
+    let layout = rasterize(&atlas, &single_geometry(&meshes, &ids), 4, &no_hit, &|_| {});
     // Global triangle id -> (mesh, triangle).
     let owner: Vec<(usize, usize)> = meshes
         .iter()
@@ -653,7 +654,7 @@ fn every_touched_texel_gets_samples() {
     let meshes = cornell_box();
     let atlas = build_atlas(&single_inputs(&meshes), &AtlasSettings::default()).unwrap();
     let ids = triangle_ids(&meshes);
-    let layout = rasterize(&atlas, &single_geometry(&meshes, &ids), 4, &no_hit);
+    let layout = rasterize(&atlas, &single_geometry(&meshes, &ids), 4, &no_hit, &|_| {});
     let mut touched = vec![false; layout.texel_count()];
     let mut centre_outside = 0;
     for m in &atlas.meshes {
@@ -738,8 +739,8 @@ fn junction_samples_stay_in_front_of_the_surfaces_they_meet() {
     let geometry = single_geometry(&meshes, &ids);
     let triangles: Vec<[Vec3; 3]> = meshes.iter().flat_map(Mesh::triangles).collect();
     let probe = |o: Vec3, d: Vec3, t: f32| brute_force_probe(&triangles, o, d, t);
-    let fixed = rasterize(&atlas, &geometry, 4, &probe);
-    let naive = rasterize(&atlas, &geometry, 4, &no_hit);
+    let fixed = rasterize(&atlas, &geometry, 4, &probe, &|_| {});
+    let naive = rasterize(&atlas, &geometry, 4, &no_hit, &|_| {});
 
     let (floor, wall) = (
         0..ids[0].len() as u32,
@@ -836,7 +837,7 @@ fn rasterisation_is_deterministic_across_thread_counts() {
                 })
                 .collect();
             let a = build_atlas(&inputs, &AtlasSettings::default()).unwrap();
-            let layout = rasterize(&a, &geometry, 4, &probe);
+            let layout = rasterize(&a, &geometry, 4, &probe, &|_| {});
             (a, layout)
         })
     };
@@ -851,7 +852,7 @@ fn rasterisation_is_deterministic_across_thread_counts() {
 fn dilation_fills_the_padding_for_bilinear_lookups() {
     let (meshes, atlas) = cornell_atlas();
     let ids = triangle_ids(&meshes);
-    let layout = rasterize(&atlas, &single_geometry(&meshes, &ids), 1, &no_hit);
+    let layout = rasterize(&atlas, &single_geometry(&meshes, &ids), 1, &no_hit, &|_| {});
     let (w, h) = (atlas.width as usize, atlas.height as usize);
     let colour = |t: usize| [1.0 + (t % 7) as f32, 2.0, 3.0, 1.0];
     let mut pixels: Vec<[f32; 4]> = (0..layout.texel_count())

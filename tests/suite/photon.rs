@@ -356,7 +356,7 @@ fn furnace_box() {
     }
 
     // Final gathering: every gather ray sees L = ρ·2π/π = 1, so E_ind = π; the fast path too.
-    maps.precompute_irradiance(4);
+    maps.precompute_irradiance(4, &|_| {});
     let rays = 256;
     let mut gathered = Vec::new();
     let mut fast = Vec::new();

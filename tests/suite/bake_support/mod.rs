@@ -93,7 +93,7 @@ pub fn bake(opts: &BakeOptions) -> Baked {
         },
     )
     .unwrap();
-    let layout = atlas.texels(&scene, opts.quality.settings().samples_per_texel);
+    let layout = atlas.texels(&scene, opts.quality.settings().samples_per_texel, &|_| {});
     assert_eq!((direct.width, direct.height), (layout.width, layout.height));
     // Alpha is the coverage of the layout, in all three images.
     for img in [&direct, &indirect, &total] {

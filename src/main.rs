@@ -11,6 +11,108 @@ use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+/// A command line's spelling of a library enum: a `clap::ValueEnum` with the same variants
+/// (clap spells them in kebab-case: `RayCast` is `ray-cast`, as the reports do) and a `From`
+/// into the library's, so that the library knows nothing of clap.
+macro_rules! cli_enum {
+    ($(#[$doc:meta])* $cli:ident => $lib:ident { $($(#[$vdoc:meta])* $variant:ident,)+ }) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, clap::ValueEnum)]
+        enum $cli {
+            $($(#[$vdoc])* $variant,)+
+        }
+
+        impl From<$cli> for $lib {
+            fn from(value: $cli) -> $lib {
+                match value {
+                    $($cli::$variant => $lib::$variant,)+
+                }
+            }
+        }
+    };
+}
+
+cli_enum! {
+    /// `--method`.
+    MethodArg => Method {
+        /// Photon mapping with final gathering.
+        Photon,
+        /// Radiosity: patches, form factors, a solver.
+        Radiosity,
+        /// Both, into the same atlas, and `compare/`.
+        Both,
+    }
+}
+
+cli_enum! {
+    /// `--quality`.
+    QualityArg => Quality {
+        /// Fast: fewer photons, gather rays, shadow rays and texel samples.
+        Preview,
+        /// The default effort.
+        Default,
+        /// More of everything, for final maps.
+        Production,
+    }
+}
+
+cli_enum! {
+    /// `kiln bake --indirect`.
+    PhotonIndirectArg => PhotonIndirect {
+        /// Final gathering over the global photon map, through the irradiance cache.
+        Gather,
+        /// The global map's density estimate at the texel itself (fast preview).
+        Photons,
+    }
+}
+
+cli_enum! {
+    /// `kiln render --indirect`.
+    RenderIndirectArg => RenderIndirect {
+        /// The baked light maps (bilinear at TEXCOORD_1).
+        Lightmap,
+        /// Photon-map final gathering at render time, no light map.
+        Gather,
+        /// Unbiased path tracing (the reference).
+        Path,
+        /// Direct and specular light only.
+        None,
+    }
+}
+
+cli_enum! {
+    /// `--form-factors`.
+    FormFactorsArg => FormFactorMethod {
+        /// The lecture's hemicube at each shooter's centroid.
+        Hemicube,
+        /// Lambert's point-to-polygon formula at points of the shooter, with ray-traced
+        /// visibility.
+        RayCast,
+    }
+}
+
+cli_enum! {
+    /// `--solver`.
+    SolverArg => Solver {
+        /// Gathering with an explicit form-factor matrix, Jacobi sweeps.
+        Jacobi,
+        /// Gathering with an explicit form-factor matrix, Gauss-Seidel sweeps.
+        GaussSeidel,
+        /// Progressive refinement ("sorting and shooting"), matrix-free.
+        Shooting,
+    }
+}
+
+cli_enum! {
+    /// `--glb-encoding`.
+    GlbEncodingArg => LightmapEncoding {
+        /// Dithered sRGB, 8 bits (any engine).
+        Srgb8,
+        /// RGBM, 8 bits per channel (a decoder multiplies by alpha).
+        Rgbm,
+    }
+}
+
 #[derive(Parser)]
 #[command(
     name = "kiln",
@@ -119,8 +221,8 @@ struct RenderArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Where indirect diffuse light comes from.
-    #[arg(long, value_enum, default_value_t = RenderIndirect::Lightmap)]
-    indirect: RenderIndirect,
+    #[arg(long, value_enum, default_value_t = RenderIndirectArg::Lightmap)]
+    indirect: RenderIndirectArg,
     #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     seed: u64,
     /// Photons for --indirect gather (1e6 notation accepted), at most what fits half the RAM.
@@ -148,8 +250,8 @@ struct BakeArgs {
     #[arg(long)]
     force: bool,
     /// Global-illumination method.
-    #[arg(long, value_enum, default_value_t = Method::Photon)]
-    method: Method,
+    #[arg(long, value_enum, default_value_t = MethodArg::Photon)]
+    method: MethodArg,
     /// Photons to emit (1e6 notation accepted) [default: from --quality].
     #[arg(long, value_parser = parse_count, allow_negative_numbers = true)]
     photons: Option<u64>,
@@ -164,8 +266,8 @@ struct BakeArgs {
     #[arg(long, default_value_t = 1, allow_negative_numbers = true)]
     seed: u64,
     /// Effort preset (photons, gather rays, shadow samples, texel samples).
-    #[arg(long, value_enum, default_value_t = Quality::Default)]
-    quality: Quality,
+    #[arg(long, value_enum, default_value_t = QualityArg::Default)]
+    quality: QualityArg,
     /// Radiosity patch size in metres (> 0; at most 2^20 patches in the scene).
     #[arg(long, default_value_t = 0.05, allow_negative_numbers = true)]
     patch_size: f32,
@@ -173,12 +275,12 @@ struct BakeArgs {
     #[arg(long, default_value_t = 128, allow_negative_numbers = true)]
     hemicube: usize,
     /// Radiosity form factors: the lecture's hemicube, or ray-cast point-to-polygon.
-    #[arg(long, value_enum, default_value_t = FormFactorMethod::Hemicube)]
-    form_factors: FormFactorMethod,
+    #[arg(long, value_enum, default_value_t = FormFactorsArg::Hemicube)]
+    form_factors: FormFactorsArg,
     /// Radiosity solver: progressive shooting (matrix-free), or Jacobi / Gauss-Seidel
     /// gathering with an explicit form-factor matrix (4n² bytes for n patches).
-    #[arg(long, value_enum, default_value_t = Solver::Shooting)]
-    solver: Solver,
+    #[arg(long, value_enum, default_value_t = SolverArg::Shooting)]
+    solver: SolverArg,
     /// Radiosity stopping residual: unshot power over the initial (shooting), or the relative
     /// change per sweep (Jacobi, Gauss-Seidel); in (0, 1).
     #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
@@ -188,8 +290,8 @@ struct BakeArgs {
     #[arg(long)]
     ambient: bool,
     /// Indirect light: final gathering, or the photon density estimate (fast preview).
-    #[arg(long, value_enum, default_value_t = PhotonIndirect::Gather)]
-    indirect: PhotonIndirect,
+    #[arg(long, value_enum, default_value_t = PhotonIndirectArg::Gather)]
+    indirect: PhotonIndirectArg,
     /// Also bake L2 spherical-harmonic light probes for dynamic objects into probes.json.
     #[arg(long)]
     probes: bool,
@@ -200,27 +302,11 @@ struct BakeArgs {
     /// How scene.glb stores the light maps: dithered sRGB (any engine), or RGBM (8 bits of
     /// precision over a 255× wider range; needs a decoder that multiplies by alpha, such as
     /// viewer/moz-lightmap.js).
-    #[arg(long, value_enum, default_value_t = GlbEncoding::Srgb8)]
-    glb_encoding: GlbEncoding,
+    #[arg(long, value_enum, default_value_t = GlbEncodingArg::Srgb8)]
+    glb_encoding: GlbEncodingArg,
     /// Print the report (what report.json holds) to stdout when the bake is done.
     #[arg(long)]
     json: bool,
-}
-
-/// `--glb-encoding`: the command line's names for [`LightmapEncoding`].
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum GlbEncoding {
-    Srgb8,
-    Rgbm,
-}
-
-impl From<GlbEncoding> for LightmapEncoding {
-    fn from(e: GlbEncoding) -> LightmapEncoding {
-        match e {
-            GlbEncoding::Srgb8 => LightmapEncoding::Srgb8,
-            GlbEncoding::Rgbm => LightmapEncoding::Rgbm,
-        }
-    }
 }
 
 /// A count such as `--photons`: an integer, or a whole number in scientific notation (`1e6`).
@@ -416,17 +502,17 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bake(args) => {
             let opts = BakeOptions {
                 out: args.out,
-                method: args.method,
-                quality: args.quality,
+                method: args.method.into(),
+                quality: args.quality.into(),
                 photons: args.photons,
                 texels_per_unit: args.texels_per_unit,
                 max_atlas: args.max_atlas,
                 seed: args.seed,
-                indirect: args.indirect,
+                indirect: args.indirect.into(),
                 patch_size: args.patch_size,
                 hemicube: args.hemicube,
-                form_factors: args.form_factors,
-                solver: args.solver,
+                form_factors: args.form_factors.into(),
+                solver: args.solver.into(),
                 tolerance: args.tolerance,
                 ambient: args.ambient,
                 force: args.force,
@@ -459,7 +545,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 height: args.height,
                 spp: args.spp,
                 out: args.out,
-                indirect: args.indirect,
+                indirect: args.indirect.into(),
                 seed: args.seed,
                 photons: args.photons,
                 exposure_stops: args.exposure,

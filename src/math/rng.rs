@@ -62,10 +62,4 @@ impl Rng {
     pub fn next_vec2(&mut self) -> Vec2 {
         Vec2::new(self.next_f32(), self.next_f32())
     }
-
-    /// Uniform integer in 0..n (n > 0), by Lemire's multiply-shift.
-    pub fn next_below(&mut self, n: u32) -> u32 {
-        debug_assert!(n > 0);
-        (((self.next_u64() >> 32) * n as u64) >> 32) as u32
-    }
 }

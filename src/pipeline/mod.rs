@@ -39,7 +39,7 @@ use std::path::{Path, PathBuf};
 pub const DEFAULT_MAX_PROBES: u32 = 4096;
 
 /// Which global-illumination method fills the light maps.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
     Photon,
@@ -48,7 +48,7 @@ pub enum Method {
 }
 
 /// Preset effort levels.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Quality {
     Preview,

@@ -11,7 +11,6 @@ use crate::error::{Error, Result};
 use crate::output::{occupant, Occupant};
 use crate::radiosity::{PatchSet, RadiositySettings, Solver};
 use crate::scene::Scene;
-use clap::ValueEnum;
 use std::path::Path;
 
 /// Largest hemicube resolution: 3·2048² cells, 8 bytes each per worker thread (depth and item
@@ -175,9 +174,7 @@ pub fn validate_for_scene(opts: &BakeOptions, scene: &Scene) -> Result<()> {
                 format!(
                     "{} needs a {patches}² form-factor matrix at --patch-size {} (at most \
                      {limit} patches): use --solver shooting or a larger --patch-size",
-                    opts.solver
-                        .to_possible_value()
-                        .map_or_else(String::new, |v| v.get_name().to_string()),
+                    opts.solver.name(),
                     opts.patch_size
                 ),
             ));

@@ -61,8 +61,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
 
-/// How form factors are computed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+/// How form factors are computed (written to reports as "hemicube", "ray-cast").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum FormFactorMethod {
     /// The lecture's hemicube at each shooter's centroid (`hemicube_resolution` cells).
     Hemicube,
@@ -71,8 +72,10 @@ pub enum FormFactorMethod {
     RayCast,
 }
 
-/// How the radiosity system is solved.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, clap::ValueEnum)]
+/// How the radiosity system is solved (written to reports as "jacobi", "gauss-seidel",
+/// "shooting", the command line's spellings).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Solver {
     /// Gathering with an explicit matrix, Jacobi sweeps.
     Jacobi,
@@ -80,6 +83,17 @@ pub enum Solver {
     GaussSeidel,
     /// Progressive refinement ("sorting and shooting"), matrix-free.
     Shooting,
+}
+
+impl Solver {
+    /// The solver's name as `--solver` and the report spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Solver::Jacobi => "jacobi",
+            Solver::GaussSeidel => "gauss-seidel",
+            Solver::Shooting => "shooting",
+        }
+    }
 }
 
 /// Radiosity settings. Lengths in metres.

@@ -553,8 +553,8 @@ fn a_bake_uses_the_chosen_form_factors_and_solver() {
     )
     .unwrap();
     let r = &baked.report["radiosity"];
-    assert_eq!(r["form_factors"], "RayCast", "{r}");
-    assert_eq!(r["solver"], "GaussSeidel", "{r}");
+    assert_eq!(r["form_factors"], "ray-cast", "{r}");
+    assert_eq!(r["solver"], "gauss-seidel", "{r}");
     assert!(r["residual"].as_f64().unwrap() <= 1e-4, "{r}");
     assert!(out.join("radiosity/total.exr").is_file());
     std::fs::remove_dir_all(&out).unwrap();

@@ -5,6 +5,7 @@ use super::storage::{Photon, CAUSTIC, DIRECT};
 use crate::math::Rgb;
 use glam::Vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
 use std::f32::consts::PI;
 use std::num::NonZeroUsize;
 
@@ -114,14 +115,42 @@ struct Neighbour {
 
 /// Stored photons with a k-d tree over their positions.
 pub struct PhotonMap {
-    /// In the order they were stored (emission order); the tree's items index it.
+    /// In Morton (Z-curve) order of their positions, so that the photons of one estimate lie
+    /// close in memory and the estimates at consecutive photons touch the same cache lines;
+    /// the tree's items index it.
     photons: Vec<Photon>,
     tree: Option<ImmutableKdTree<f32, 3>>,
 }
 
+/// Bits per axis of the Morton code that orders a map's photons.
+const MORTON_BITS: u32 = 21;
+
+/// The Morton code of `p` in the box `lo`..`lo + 1/scale` (per-axis scale to [0, 2^21)):
+/// the axes' bits interleaved, x lowest.
+fn morton(p: Vec3, lo: Vec3, scale: Vec3) -> u64 {
+    let spread = |v: f32| {
+        let mut x = (v.max(0.0) as u64).min((1 << MORTON_BITS) - 1);
+        x = (x | x << 32) & 0x001f_0000_0000_ffff;
+        x = (x | x << 16) & 0x001f_0000_ff00_00ff;
+        x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+        x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+        (x | x << 2) & 0x1249_2492_4924_9249
+    };
+    let q = (p - lo) * scale;
+    spread(q.x) | spread(q.y) << 1 | spread(q.z) << 2
+}
+
 impl PhotonMap {
-    /// Builds the k-d tree (in parallel on the current rayon pool).
-    pub fn build(photons: Vec<Photon>) -> PhotonMap {
+    /// Sorts `photons` into Morton order (stable, so equal codes keep the order given) and
+    /// builds the k-d tree, in parallel on the current rayon pool.
+    pub fn build(mut photons: Vec<Photon>) -> PhotonMap {
+        let (lo, hi) = photons.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), p| (lo.min(p.position()), hi.max(p.position())),
+        );
+        let cells = (1u32 << MORTON_BITS) as f32;
+        let scale = Vec3::splat(cells) / (hi - lo).max(Vec3::splat(f32::MIN_POSITIVE));
+        photons.par_sort_by_cached_key(|p| morton(p.position(), lo, scale));
         let tree = if photons.is_empty() {
             None
         } else {

@@ -312,18 +312,20 @@ fn glass_slab_caustic() {
     assert!(under.len() > 200 && beside > 2000);
 }
 
-/// The same seed gives bit-identical EXRs on one and on two threads.
+/// The same seed gives bit-identical EXRs and light probes on one and on two threads.
 #[test]
 fn bake_is_bit_identical_across_thread_counts() {
     let tmp = TempDir::new("threads");
     let run = |threads: usize| {
-        let opts = options(
+        let mut opts = options(
             Path::new("scenes/cornell-box.gltf"),
             tmp.join(&format!("out-{threads}")),
             50_000,
             30.0,
             Quality::Preview,
         );
+        opts.probes = true;
+        opts.max_probes = 600;
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -332,11 +334,17 @@ fn bake_is_bit_identical_across_thread_counts() {
             .out
     };
     let (one, two) = (run(1), run(2));
-    for c in ["direct", "indirect", "total"] {
-        let file = format!("photon/{c}.exr");
+    let probes = std::fs::read(one.join("probes.json")).unwrap();
+    assert!(probes.len() > 1000, "probes.json holds probes");
+    for file in [
+        "photon/direct.exr",
+        "photon/indirect.exr",
+        "photon/total.exr",
+        "probes.json",
+    ] {
         let (a, b) = (
-            std::fs::read(one.join(&file)).unwrap(),
-            std::fs::read(two.join(&file)).unwrap(),
+            std::fs::read(one.join(file)).unwrap(),
+            std::fs::read(two.join(file)).unwrap(),
         );
         assert!(a == b, "{file} differs between 1 and 2 threads");
     }

@@ -346,35 +346,3 @@ fn probes_stay_out_of_solids_crowd_geometry_and_respect_the_cap() {
         );
     }
 }
-
-/// The same seed gives a bit-identical probes.json on one and on two threads.
-#[test]
-fn probes_are_bit_identical_across_thread_counts() {
-    let tmp = TempDir::new("probe-threads");
-    let run = |threads: usize| {
-        let mut opts = options(
-            Path::new("scenes/cornell-box.gltf"),
-            tmp.join(&format!("out-{threads}")),
-            50_000,
-            30.0,
-            Quality::Preview,
-        );
-        opts.probes = true;
-        opts.max_probes = 600;
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| run_bake(&opts, &mut Progress::new(true)).unwrap())
-            .out
-    };
-    let (one, two) = (run(1), run(2));
-    let (a, b) = (
-        std::fs::read(one.join("probes.json")).unwrap(),
-        std::fs::read(two.join("probes.json")).unwrap(),
-    );
-    assert!(
-        a.len() > 1000 && a == b,
-        "probes.json differs between 1 and 2 threads"
-    );
-}

@@ -531,7 +531,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 eprintln!(
                     "baked {} in {:.2} s -> {}",
                     opts.scene.display(),
-                    baked.report["seconds"].as_f64().unwrap_or(0.0),
+                    baked.report.seconds,
                     baked.out.display()
                 );
             }

@@ -140,7 +140,7 @@ impl Lightmap {
 }
 
 /// Counts from one bake, for the report.
-#[derive(Clone, Debug, Default, serde::Serialize)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct BakeStats {
     pub covered_texels: usize,
     pub samples: usize,

@@ -2,7 +2,7 @@ use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Sub};
 
 /// A linear-RGB triple. What it measures (radiance in W/(m²·sr), irradiance in W/m², flux in W,
 /// a reflectance in [0, 1]) is said where it is stored.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Rgb {
     pub r: f32,
     pub g: f32,

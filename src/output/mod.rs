@@ -51,7 +51,7 @@ pub use difference::{
 pub use dir::{occupant, remove_unfinished, Occupant, OutputDir};
 pub use glb::{write_lightmapped_glb, LightmapEncoding, LightmappedGlb, LightmappedPrimitive};
 pub use report::write_report;
-pub use report_html::write_report_html;
+pub use report_html::{write_report_html, Plot, ReportPage, Series, Table};
 
 /// Why an output file could not be written or an input file read.
 #[derive(Debug, thiserror::Error)]

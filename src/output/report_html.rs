@@ -24,21 +24,6 @@ use super::OutputError;
 
 /// Methods whose light maps a bake folder may hold, each in a folder of its name.
 const METHODS: [&str; 2] = ["photon", "radiosity"];
-/// Fields of the report shown in sections of their own, before the rest.
-const SHOWN_FIRST: [&str; 12] = [
-    "scene",
-    "method",
-    "quality",
-    "seed",
-    "seconds",
-    "peak_memory_mib",
-    "warnings",
-    "stages",
-    "photon",
-    "radiosity",
-    "photon_convergence",
-    "source",
-];
 /// Plot size in CSS pixels.
 const PLOT_WIDTH: f64 = 480.0;
 const PLOT_HEIGHT: f64 = 240.0;
@@ -46,34 +31,63 @@ const PLOT_HEIGHT: f64 = 240.0;
 const PLOT_LEFT: f64 = 48.0;
 const PLOT_BOTTOM: f64 = 28.0;
 
-/// Writes `dir/report.html` for the bake in `dir`, whose `report.json` content is `report`,
-/// linking the images found in `dir`; replaces an earlier one in one rename.
-pub fn write_report_html(dir: &Path, report: &Value) -> Result<(), OutputError> {
+/// What report.html shows of a bake, besides the images it finds in the folder.
+pub struct ReportPage<'a> {
+    /// The scene's name, the page's title.
+    pub scene: &'a str,
+    pub method: &'a str,
+    pub quality: &'a str,
+    pub seed: u64,
+    /// Wall time of the bake in seconds.
+    pub seconds: f64,
+    pub peak_memory_mib: f64,
+    pub source: &'a Path,
+    pub warnings: &'a [String],
+    /// Drawn under "Convergence", side by side.
+    pub plots: Vec<Plot>,
+    /// The stage timings, then every other section of the report, each as nested tables
+    /// under its heading, in this order.
+    pub tables: Vec<Table>,
+}
+
+/// An SVG plot with a log₁₀ y axis and a linear x axis.
+pub struct Plot {
+    pub caption: String,
+    pub series: Vec<Series>,
+}
+
+/// One line of a plot: (x, y) points with y > 0 (others are left out).
+pub struct Series {
+    pub label: &'static str,
+    /// A CSS colour.
+    pub colour: &'static str,
+    pub points: Vec<(f64, f64)>,
+}
+
+/// A section of the report shown as nested tables: an object as key/value rows, an array of
+/// objects as one row each under the union of their keys, any other array (up to 32 items)
+/// inline.
+pub struct Table {
+    pub heading: String,
+    pub value: Value,
+}
+
+/// Writes `dir/report.html` for the bake in `dir`, linking the images found in `dir`;
+/// replaces an earlier one in one rename.
+pub fn write_report_html(dir: &Path, report: &ReportPage) -> Result<(), OutputError> {
     let mut page = Page::default();
     page.headline(report);
     page.light_maps(dir);
     page.comparison(dir);
-    page.plots(report);
-    page.stages(report);
-    for method in METHODS {
-        if let Some(section) = report.get(method) {
-            page.heading(&format!("{method}: statistics and map quality"));
-            page.table(section);
-        }
+    page.plots(&report.plots);
+    for table in &report.tables {
+        page.heading(&table.heading);
+        page.table(&table.value);
     }
-    let rest: serde_json::Map<String, Value> = report
-        .as_object()
-        .into_iter()
-        .flatten()
-        .filter(|(k, _)| !SHOWN_FIRST.contains(&k.as_str()))
-        .map(|(k, v)| (k.clone(), v.clone()))
-        .collect();
-    page.heading("Settings and the rest of report.json");
-    page.table(&Value::Object(rest));
     // Written beside and renamed over, so a reader never sees half a page.
     let path = dir.join("report.html");
     let partial = dir.join(format!(".report.html.tmp-{}", std::process::id()));
-    write_file(&partial, page.finish(report).as_bytes())?;
+    write_file(&partial, page.finish(report.scene).as_bytes())?;
     std::fs::rename(&partial, &path).map_err(|source| {
         let _ = std::fs::remove_file(&partial);
         OutputError::Io { path, source }
@@ -91,24 +105,23 @@ impl Page {
         let _ = writeln!(self.body, "<h2>{}</h2>", escape(text));
     }
 
-    fn headline(&mut self, report: &Value) {
-        let field = |k: &str| report.get(k).map(plain).unwrap_or_default();
+    fn headline(&mut self, report: &ReportPage) {
         let _ = writeln!(
             self.body,
             "<h1>kiln bake: {}</h1>\n<p>method <b>{}</b>, quality <b>{}</b>, seed {}; {} s in all, \
              peak memory {} MiB; source <code>{}</code></p>",
-            escape(&field("scene")),
-            escape(&field("method")),
-            escape(&field("quality")),
-            escape(&field("seed")),
-            escape(&number(report.get("seconds"), 2)),
-            escape(&number(report.get("peak_memory_mib"), 0)),
-            escape(&field("source")),
+            escape(report.scene),
+            escape(report.method),
+            escape(report.quality),
+            report.seed,
+            format_args!("{:.2}", report.seconds),
+            format_args!("{:.0}", report.peak_memory_mib),
+            escape(&report.source.display().to_string()),
         );
-        if let Some(warnings) = report["warnings"].as_array().filter(|w| !w.is_empty()) {
+        if !report.warnings.is_empty() {
             self.body.push_str("<ul class=\"warn\">\n");
-            for w in warnings {
-                let _ = writeln!(self.body, "<li>{}</li>", escape(&plain(w)));
+            for w in report.warnings {
+                let _ = writeln!(self.body, "<li>{}</li>", escape(w));
             }
             self.body.push_str("</ul>\n");
         }
@@ -163,60 +176,22 @@ impl Page {
         }
     }
 
-    /// The radiosity residual and the photon convergence, drawn from the report.
-    fn plots(&mut self, report: &Value) {
-        let residual: Vec<f64> = report["radiosity"]["residual_history"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .filter_map(Value::as_f64)
-            .collect();
-        let convergence = report["photon_convergence"].as_array();
-        if residual.is_empty() && convergence.is_none() {
+    /// The plots side by side under "Convergence", when there are any.
+    fn plots(&mut self, plots: &[Plot]) {
+        if plots.is_empty() {
             return;
         }
         self.heading("Convergence");
         self.body.push_str("<div class=\"row\">\n");
-        if !residual.is_empty() {
-            let points: Vec<(f64, f64)> = (0..).map(f64::from).zip(residual).collect();
-            let plot = log_plot(&[Series {
-                label: "residual",
-                colour: "#1f77b4",
-                points,
-            }]);
+        for plot in plots {
             let _ = writeln!(
                 self.body,
-                "<figure>{plot}<figcaption>Radiosity residual (log scale) per iteration \
-                 (shot or sweep)</figcaption></figure>"
-            );
-        }
-        if let Some(rows) = convergence {
-            let series = |key: &'static str, label: &'static str, colour: &'static str| Series {
-                label,
-                colour,
-                points: rows
-                    .iter()
-                    .filter_map(|r| Some((r["photons"].as_f64()?.log2(), r[key].as_f64()?)))
-                    .collect(),
-            };
-            let plot = log_plot(&[
-                series("gather_rms", "final gather", "#1f77b4"),
-                series("density_rms", "density estimate", "#ff7f0e"),
-            ]);
-            let _ = writeln!(
-                self.body,
-                "<figure>{plot}<figcaption>Photon-map indirect light against radiosity: RMS \
-                 relative difference (log scale) against log₂ photons</figcaption></figure>"
+                "<figure>{}<figcaption>{}</figcaption></figure>",
+                log_plot(&plot.series),
+                escape(&plot.caption)
             );
         }
         self.body.push_str("</div>\n");
-    }
-
-    fn stages(&mut self, report: &Value) {
-        if let Some(stages) = report.get("stages") {
-            self.heading("Stages");
-            self.table(stages);
-        }
     }
 
     fn figure(&mut self, src: &str, caption: &str) {
@@ -228,15 +203,13 @@ impl Page {
         );
     }
 
-    /// `value` as nested tables: an object as key/value rows, an array of objects as one row
-    /// each under the union of their keys, any other array (up to 32 items) inline.
     fn table(&mut self, value: &Value) {
         self.body.push_str(&html_value(value));
         self.body.push('\n');
     }
 
-    fn finish(self, report: &Value) -> String {
-        let title = escape(&report.get("scene").map(plain).unwrap_or_default());
+    fn finish(self, scene: &str) -> String {
+        let title = escape(scene);
         format!(
             "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n\
              <title>kiln bake: {title}</title>\n<style>{STYLE}</style>\n</head>\n<body>\n{}\
@@ -252,13 +225,6 @@ vertical-align:top;text-align:left}th{background:#f3f3f3}td.n{text-align:right;\
 font-variant-numeric:tabular-nums}.row{display:flex;flex-wrap:wrap;gap:12px}\
 figure{margin:0}img{max-width:420px;max-height:420px;image-rendering:pixelated;\
 border:1px solid #ccc}.warn{color:#a40}code{font-size:90%}";
-
-/// One line of a plot: (x, y) points with y > 0 (others are left out).
-struct Series {
-    label: &'static str,
-    colour: &'static str,
-    points: Vec<(f64, f64)>,
-}
 
 /// An SVG plot of `series` with a log₁₀ y axis (grid lines at the decades) and a linear x
 /// axis, labelled at its ends.
@@ -427,14 +393,6 @@ fn plain(value: &Value) -> String {
         },
         other => other.to_string(),
     }
-}
-
-/// A number field with `decimals`, or empty.
-fn number(value: Option<&Value>, decimals: usize) -> String {
-    value
-        .and_then(Value::as_f64)
-        .map(|x| format!("{x:.decimals$}"))
-        .unwrap_or_default()
 }
 
 /// `text` with HTML's special characters escaped.

@@ -91,7 +91,7 @@ impl PhotonMaps {
 
 /// What photon tracing did. Powers are in W per RGB channel, summed in f64:
 /// `emitted_power = absorbed + escaped + dropped` up to f64 rounding.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TraceStats {
     /// Photons emitted.
     pub emitted: u64,

@@ -1,23 +1,16 @@
-//! Reading a finished bake back: its `report.json`, its atlas (re-derived from the report's
-//! settings: the unwrap is deterministic) and its light maps, for `kiln render` and
-//! `kiln compare`.
+//! Reading a finished bake back: its atlas and its light maps, for `kiln render` and
+//! `kiln compare`. The atlas is unwrapped again with the settings the report records (the
+//! unwrap is deterministic), and refused unless every triangle lands where the bake put it
+//! (the report's UV digest).
 
+use super::report::{uv_digest, Report, REPORT_FILE};
 use super::{unwrap, SceneAtlas};
 use crate::error::{Error, Result};
 use crate::lightmap::bake::Component;
 use crate::lightmap::lookup::{LightmapLookup, TriangleUv};
-use crate::lightmap::AtlasSettings;
 use crate::output;
 use crate::scene::Scene;
 use std::path::{Path, PathBuf};
-
-/// `dir/report.json`, parsed; errors name the file.
-pub(super) fn read_report(dir: &Path) -> Result<serde_json::Value> {
-    let path = dir.join("report.json");
-    let text = std::fs::read_to_string(&path)
-        .map_err(|e| Error::input(&path, format!("cannot read: {e}")))?;
-    serde_json::from_str(&text).map_err(|e| Error::input(&path, format!("invalid report: {e}")))
-}
 
 /// A bake's atlas for its scene, and where its light maps lie.
 pub(super) struct BakedAtlas {
@@ -28,22 +21,19 @@ pub(super) struct BakedAtlas {
 }
 
 impl BakedAtlas {
-    /// The atlas of the bake in `dir` (whose parsed report is `report`) for `scene`.
-    pub fn new(scene: &Scene, dir: &Path, report: &serde_json::Value) -> Result<BakedAtlas> {
-        let report_path = dir.join("report.json");
-        let tpu = report["atlas"]["texels_per_unit"]
-            .as_f64()
-            .ok_or_else(|| Error::input(&report_path, "no atlas.texels_per_unit"))?;
-        let max_size = report["atlas"]["max_size"].as_u64().unwrap_or(4096) as u32;
-        let scene_atlas = unwrap(
-            scene,
-            &AtlasSettings {
-                texels_per_unit: tpu as f32,
-                max_size,
-                ..AtlasSettings::default()
-            },
-        )?;
+    /// The atlas of the bake in `dir` (whose report is `report`) for `scene`. Errors name
+    /// the report when the scene's atlas is not the bake's (the scene, or kiln's unwrapper,
+    /// changed since the bake).
+    pub fn new(scene: &Scene, dir: &Path, report: &Report) -> Result<BakedAtlas> {
+        let scene_atlas = unwrap(scene, &report.atlas.settings())?;
         let triangle_uvs = scene_atlas.triangle_uvs(scene);
+        if uv_digest(&triangle_uvs) != report.atlas.uv_digest {
+            return Err(Error::input(
+                &dir.join(REPORT_FILE),
+                "the scene's light-map atlas is not the one this bake used (the scene or kiln \
+                 changed since): bake again",
+            ));
+        }
         Ok(BakedAtlas {
             dir: dir.to_path_buf(),
             scene_atlas,
@@ -106,7 +96,7 @@ pub fn load_lightmap(
     method: Option<&str>,
     component: Component,
 ) -> Result<LightmapLookup> {
-    let atlas = BakedAtlas::new(scene, dir, &read_report(dir)?)?;
+    let atlas = BakedAtlas::new(scene, dir, &Report::read(dir)?)?;
     let method = method.unwrap_or(if dir.join("photon").is_dir() {
         "photon"
     } else {

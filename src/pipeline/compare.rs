@@ -11,7 +11,8 @@
 //! paths (caustics, light seen in mirrors) are missing from the radiosity maps. The summary
 //! says so, and lists the meshes whose materials are specular.
 
-use super::baked::{read_report, BakedAtlas};
+use super::baked::BakedAtlas;
+use super::report::Report;
 use super::{PhotonEstimator, PhotonIndirect, Progress};
 use crate::error::{Error, Result};
 use crate::lightmap::bake::{Component, IrradianceEstimator};
@@ -28,7 +29,7 @@ use glam::Vec2;
 use rayon::prelude::*;
 use serde_json::json;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Running sums of one group's texel comparison.
 #[derive(Clone, Copy, Debug, Default)]
@@ -61,12 +62,8 @@ impl Accumulator {
 
 /// Compares the photon and radiosity maps in `dir`, writes `dir/compare/`, returns the summary.
 pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Value> {
-    let report = read_report(dir)?;
-    let source = PathBuf::from(
-        report["source"]
-            .as_str()
-            .ok_or_else(|| Error::input(&dir.join("report.json"), "no source scene"))?,
-    );
+    let report = Report::read(dir)?;
+    let source = report.source.clone();
     let stage = progress.stage("compare", 0);
     let scene = crate::scene::load(&source)?;
     for method in ["photon", "radiosity"] {
@@ -142,8 +139,13 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
         });
     }
     summary["outside_radiosity_model"] = json!(specular_meshes(&scene));
-    if let Some(history) = report["radiosity"]["residual_history"].as_array() {
-        let values: Vec<f64> = history.iter().filter_map(|v| v.as_f64()).collect();
+    if let Some(radiosity) = &report.radiosity {
+        let values: Vec<f64> = radiosity
+            .solve
+            .residual_history
+            .iter()
+            .map(|&v| f64::from(v))
+            .collect();
         let (plot, shown) = file("radiosity-residual.png");
         write_log_plot(&plot, &[(&values, RESIDUAL_COLOUR)])?;
         summary["radiosity_residual_plot"] = json!({
@@ -152,10 +154,9 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
                           y: log10 of the residual (grey lines at the decades)",
         });
     }
-    if let Some(points) = report["photon_convergence"].as_array() {
-        let series =
-            |key: &str| -> Vec<f64> { points.iter().filter_map(|p| p[key].as_f64()).collect() };
-        let (gather, density) = (series("gather_rms"), series("density_rms"));
+    if let Some(points) = &report.photon_convergence {
+        let gather: Vec<f64> = points.iter().map(|p| p.gather_rms).collect();
+        let density: Vec<f64> = points.iter().map(|p| p.density_rms).collect();
         let (plot, shown) = file("photon-convergence.png");
         write_log_plot(
             &plot,
@@ -172,8 +173,7 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
     let (path, _) = file("summary.json");
     output::write_report(&path, &summary).map_err(|e| Error::output(&path, e))?;
     out.commit().map_err(|e| Error::output(&folder, e))?;
-    output::write_report_html(dir, &report)
-        .map_err(|e| Error::output(&dir.join("report.html"), e))?;
+    report.write_html(dir)?;
     progress.finish(stage);
 
     progress.note(&format!(
@@ -427,7 +427,7 @@ fn camera_view(scene: &Scene, map: &LightmapLookup) -> RgbaImage {
 /// One photon count of the convergence study: RMS symmetric relative difference (as in the
 /// rest of the comparison) of the photon estimates of indirect irradiance from the radiosity
 /// solution's, over the study's points.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ConvergencePoint {
     pub photons: u64,
     /// With final gathering (the bake's estimator, caustic map included).

@@ -21,7 +21,7 @@ pub fn sample_position(s: &TexelSample) -> SurfacePosition {
 }
 
 /// How the photon method estimates the indirect light at a texel.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum PhotonIndirect {
     /// Final gathering over the global map, through the irradiance cache.

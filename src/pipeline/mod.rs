@@ -7,6 +7,7 @@ mod compare;
 mod estimators;
 mod progress;
 mod render;
+mod report;
 mod settings;
 mod unwrap;
 
@@ -15,31 +16,35 @@ pub use compare::run_compare;
 pub use estimators::{sample_position, PhotonEstimator, PhotonIndirect, RadiosityEstimator};
 pub use progress::{peak_memory_mib, Progress, Stage, StageTiming};
 pub use render::{compare_images, run_render, CameraChoice, RenderIndirect, RenderOptions};
+pub use report::{
+    AtlasReport, GlbReport, PhotonReport, ProbeReport, RadiosityReport, Report, TexelsPerPatch,
+};
 pub use settings::{
     max_photons, max_threads, memory_limit_bytes, validate_for_scene, validate_threads,
 };
 pub use unwrap::{unwrap, SceneAtlas};
 
 use crate::error::{Error, Result};
-use crate::lightmap::bake::{bake, BakeSettings, BakeStats, Component, Lightmap};
+use crate::lightmap::bake::{bake, BakeSettings, Component, Lightmap};
 use crate::lightmap::lookup::LightmapLookup;
 use crate::lightmap::quality::{MapQuality, SeamTriangle};
-use crate::lightmap::{AtlasSettings, DEFAULT_TEXELS_PER_UNIT};
+use crate::lightmap::{AtlasSettings, TexelLayout, DEFAULT_TEXELS_PER_UNIT};
 use crate::math::Rgb;
 use crate::output::{self, LightmapEncoding, OutputDir, RgbaImage};
-use crate::photon::{trace_photons, PhotonSettings};
+use crate::photon::{trace_photons, PhotonMaps, PhotonSettings};
 use crate::probe::{ProbeFile, ProbeSettings};
 use crate::radiosity::{FormFactorMethod, RadiositySettings, Solver};
 use crate::scene::{DirectSampling, Scene};
+use compare::ConvergencePoint;
 use rayon::prelude::*;
-use serde_json::json;
+use report::uv_digest;
 use std::path::{Path, PathBuf};
 
 /// Probe candidates at most when `--max-probes` is not given: the Cornell box takes 2829.
 pub const DEFAULT_MAX_PROBES: u32 = 4096;
 
 /// Which global-illumination method fills the light maps.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
     Photon,
@@ -48,7 +53,7 @@ pub enum Method {
 }
 
 /// Preset effort levels.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Quality {
     Preview,
@@ -56,8 +61,30 @@ pub enum Quality {
     Production,
 }
 
+impl Method {
+    /// The method's name as `--method` and the report spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Photon => "photon",
+            Method::Radiosity => "radiosity",
+            Method::Both => "both",
+        }
+    }
+}
+
+impl Quality {
+    /// The preset's name as `--quality` and the report spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Quality::Preview => "preview",
+            Quality::Default => "default",
+            Quality::Production => "production",
+        }
+    }
+}
+
 /// The numbers a quality preset stands for.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct QualitySettings {
     pub photons: u64,
     /// Final-gather rays per irradiance-cache record.
@@ -218,16 +245,125 @@ pub fn default_out_dir(scene: &Path) -> PathBuf {
 /// What a finished bake produced.
 pub struct Baked {
     pub out: PathBuf,
-    pub report: serde_json::Value,
+    pub report: Report,
+}
+
+/// What every step of a bake reads: the options, the quality's numbers, the scene and its
+/// atlas.
+struct BakeInputs<'a> {
+    opts: &'a BakeOptions,
+    quality: QualitySettings,
+    scene: &'a Scene,
+    scene_atlas: &'a SceneAtlas,
+    layout: &'a TexelLayout,
+    atlas_settings: AtlasSettings,
+    bake_settings: BakeSettings,
+}
+
+/// A method's light map and the name of its folder.
+struct MethodMap {
+    method: &'static str,
+    map: Lightmap,
 }
 
 /// Runs `kiln bake`: checks the settings ([`BakeOptions::validate`], and
 /// [`validate_for_scene`] once the scene is loaded) before anything is written.
 pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
     opts.validate()?;
-    let q = opts.quality.settings();
+    let quality = opts.quality.settings();
     let out = opts.out_dir();
+    let scene = load_scene(opts, progress)?;
+    let dir = OutputDir::create(&out).map_err(|e| Error::output(&out, e))?;
+    let atlas_settings = AtlasSettings {
+        texels_per_unit: texel_density(opts, &scene, &quality, progress),
+        max_size: opts.max_atlas,
+        ..AtlasSettings::default()
+    };
+    let stage = progress.stage("atlas", 0);
+    let scene_atlas = unwrap(&scene, &atlas_settings)?;
+    progress.finish(stage);
+    let stage = progress.stage("texels", 1000);
+    let layout = scene_atlas.texels(&scene, quality.samples_per_texel, &stage.fraction());
+    progress.finish(stage);
+    let inputs = BakeInputs {
+        opts,
+        quality,
+        scene: &scene,
+        scene_atlas: &scene_atlas,
+        layout: &layout,
+        atlas_settings,
+        bake_settings: BakeSettings {
+            seed: opts.seed,
+            cache_spacing: quality.cache_spacing,
+            ..BakeSettings::default()
+        },
+    };
 
+    let mut maps = Vec::new();
+    let (photon, photon_maps) = if matches!(opts.method, Method::Photon | Method::Both) {
+        let (map, section, photon_maps) = photon_lightmap(&inputs, progress);
+        maps.push(map);
+        (Some(section), Some(photon_maps))
+    } else {
+        (None, None)
+    };
+    let radiosity = if matches!(opts.method, Method::Radiosity | Method::Both) {
+        let (map, section) = radiosity_lightmap(&inputs, progress)?;
+        maps.push(map);
+        Some(section)
+    } else {
+        None
+    };
+    let photon_convergence = match (&photon_maps, &maps[..]) {
+        (Some(photon_maps), [_, radiosity]) if opts.indirect == PhotonIndirect::Gather => {
+            Some(photon_study(&inputs, photon_maps, &radiosity.map, progress))
+        }
+        _ => None,
+    };
+    drop(photon_maps);
+    // Probes read the light map the .glb carries: photon mapping's, else radiosity's.
+    let probes = opts
+        .probes
+        .then(|| bake_probes(&inputs, &maps[0].map, progress));
+    let glb = write_outputs(
+        &inputs,
+        &dir,
+        &maps,
+        probes.as_ref().map(|p| &p.0),
+        progress,
+    )?;
+
+    let report = Report {
+        scene: scene.name.clone(),
+        source: std::fs::canonicalize(&opts.scene).unwrap_or_else(|_| opts.scene.clone()),
+        seed: opts.seed,
+        method: opts.method,
+        quality: opts.quality,
+        settings: quality,
+        atlas: atlas_report(&inputs),
+        triangles: scene.triangles.len(),
+        warnings: scene.warnings.clone(),
+        photon,
+        radiosity,
+        photon_convergence,
+        probes: probes.map(|p| p.1),
+        glb,
+        stages: progress.timings.clone(),
+        seconds: progress.timings.iter().map(|t| t.seconds).sum(),
+        peak_memory_mib: peak_memory_mib(),
+    };
+    report.write(dir.path())?;
+    report.write_html(dir.path())?;
+    let out = dir.commit().map_err(|e| Error::output(&out, e))?;
+    if opts.method == Method::Both {
+        run_compare(&out, progress)?;
+    }
+    Ok(Baked { out, report })
+}
+
+/// Loads the scene (stage "load"), refuses one without lights and checks the settings
+/// against it; prints the loader's warnings.
+fn load_scene(opts: &BakeOptions, progress: &mut Progress) -> Result<Scene> {
     let stage = progress.stage("load", 0);
     let scene = crate::scene::load(&opts.scene)?;
     if scene.lights.is_empty() {
@@ -242,227 +378,211 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
     for w in &scene.warnings {
         progress.note(&format!("warning: {}: {w}", opts.scene.display()));
     }
-    let dir = OutputDir::create(&out).map_err(|e| Error::output(&out, e))?;
+    Ok(scene)
+}
 
-    let texels_per_unit = opts
-        .texels_per_unit
-        .unwrap_or_else(|| default_density(&scene, q.texel_budget));
-    if texels_per_unit < DEFAULT_TEXELS_PER_UNIT && opts.texels_per_unit.is_none() {
+/// `--texels-per-unit`, or the default density lowered for a large scene (with a note).
+fn texel_density(
+    opts: &BakeOptions,
+    scene: &Scene,
+    quality: &QualitySettings,
+    progress: &Progress,
+) -> f32 {
+    if let Some(density) = opts.texels_per_unit {
+        return density;
+    }
+    let density = default_density(scene, quality.texel_budget);
+    if density < DEFAULT_TEXELS_PER_UNIT {
         progress.note(&format!(
-            "large scene: light-map density lowered to {texels_per_unit:.3} texels/m \
+            "large scene: light-map density lowered to {density:.3} texels/m \
              (at most {:.0} M texels of surface at this quality; set --texels-per-unit to \
              override)",
-            q.texel_budget / 1e6
+            quality.texel_budget / 1e6
         ));
     }
-    let stage = progress.stage("atlas", 0);
-    let atlas_settings = AtlasSettings {
-        texels_per_unit,
-        max_size: opts.max_atlas,
-        ..AtlasSettings::default()
-    };
-    let scene_atlas = unwrap(&scene, &atlas_settings)?;
-    progress.finish(stage);
-    let stage = progress.stage("texels", 1000);
-    let layout = scene_atlas.texels(&scene, q.samples_per_texel, &stage.fraction());
-    progress.finish(stage);
-    let covered = layout.covered_count() as u64;
-    let bake_settings = BakeSettings {
-        seed: opts.seed,
-        cache_spacing: q.cache_spacing,
-        ..BakeSettings::default()
-    };
+    density
+}
 
-    let mut report = json!({
-        "scene": scene.name,
-        "source": std::fs::canonicalize(&opts.scene).unwrap_or_else(|_| opts.scene.clone()),
-        "seed": opts.seed,
-        "method": opts.method,
-        "quality": opts.quality,
-        "settings": q,
-        "atlas": {
-            "width": scene_atlas.atlas.width,
-            "height": scene_atlas.atlas.height,
-            "pages": scene_atlas.atlas.pages,
-            "texels_per_unit": texels_per_unit,
-            "max_size": opts.max_atlas,
-            "covered_texels": covered,
-            "coverage": covered as f64 / layout.texel_count().max(1) as f64,
-            "samples": layout.samples.len(),
-        },
-        "triangles": scene.triangles.len(),
-        "warnings": scene.warnings,
-    });
-    let mut maps_written: Vec<(&str, Lightmap)> = Vec::new();
-    let photon_settings = PhotonSettings {
-        photons: opts.photons.unwrap_or(q.photons),
+/// The report's account of the atlas.
+fn atlas_report(inputs: &BakeInputs) -> AtlasReport {
+    let (atlas, layout) = (&inputs.scene_atlas.atlas, inputs.layout);
+    let covered = layout.covered_count() as u64;
+    AtlasReport {
+        width: atlas.width,
+        height: atlas.height,
+        pages: atlas.pages,
+        texels_per_unit: inputs.atlas_settings.texels_per_unit,
+        max_size: inputs.atlas_settings.max_size,
+        padding: inputs.atlas_settings.padding,
+        covered_texels: covered,
+        coverage: covered as f64 / layout.texel_count().max(1) as f64,
+        samples: layout.samples.len(),
+        uv_digest: uv_digest(&inputs.scene_atlas.triangle_uvs(inputs.scene)),
+    }
+}
+
+/// The photon settings of a bake.
+fn photon_settings(opts: &BakeOptions, quality: &QualitySettings) -> PhotonSettings {
+    PhotonSettings {
+        photons: opts.photons.unwrap_or(quality.photons),
         seed: opts.seed,
         ..PhotonSettings::default()
-    };
-    let mut photon_maps = None;
+    }
+}
 
-    if matches!(opts.method, Method::Photon | Method::Both) {
-        let photons = photon_settings.photons;
-        let stage = progress.stage("photons", photons);
-        let counter = stage.counter();
-        let mut maps = trace_photons(&scene, &photon_settings, &counter);
-        drop(counter);
+/// Traces the photons (stage "photons"), precomputes irradiance for final gathering
+/// ("irradiance") and fills the atlas ("light map"): the map, its report and the photon maps.
+fn photon_lightmap(
+    inputs: &BakeInputs,
+    progress: &mut Progress,
+) -> (MethodMap, PhotonReport, PhotonMaps) {
+    let (opts, scene) = (inputs.opts, inputs.scene);
+    let settings = photon_settings(opts, &inputs.quality);
+    let stage = progress.stage("photons", settings.photons);
+    let counter = stage.counter();
+    let mut maps = trace_photons(scene, &settings, &counter);
+    drop(counter);
+    progress.finish(stage);
+    if opts.indirect == PhotonIndirect::Gather {
+        let stage = progress.stage("irradiance", 1000);
+        maps.precompute_irradiance(4, &stage.fraction());
         progress.finish(stage);
-        if opts.indirect == PhotonIndirect::Gather {
-            let stage = progress.stage("irradiance", 1000);
-            maps.precompute_irradiance(4, &stage.fraction());
-            progress.finish(stage);
-        }
-        // Each of the bake's two half-bakes gathers half the rays; direct light is cheap and
-        // sampled to its error target in each.
-        let estimator = PhotonEstimator {
-            scene: &scene,
-            maps: &maps,
-            direct: q.direct,
-            gather_rays: q.gather_rays.div_ceil(2),
-            indirect: opts.indirect,
-        };
-        let stage = progress.stage("light map", covered);
-        let counter = stage.counter();
-        let (mut lightmap, stats) = bake(&layout, &estimator, &bake_settings, &counter);
-        drop(counter);
-        progress.finish(stage);
-        let non_finite = drop_non_finite(&mut lightmap, "photon", progress);
-        let quality = map_quality(&scene, &scene_atlas, &layout, &lightmap, &atlas_settings);
-        progress.note(&quality_line("photon", &quality));
-        report["photon"] = json!({
-            "map_quality": quality,
-            "photons": maps.stats,
-            "energy_imbalance": maps.stats.energy_imbalance(),
-            "photon_bytes": std::mem::size_of::<crate::photon::Photon>(),
-            "global_map_bytes": maps.global.memory_bytes(),
-            "caustic_map_bytes": maps.caustic.memory_bytes(),
-            "bake": stats,
-            "indirect": opts.indirect,
-            "non_finite_texels": non_finite,
-        });
-        maps_written.push(("photon", lightmap));
-        photon_maps = Some(maps);
     }
-
-    if matches!(opts.method, Method::Radiosity | Method::Both) {
-        let (mut lightmap, stats, radiosity_report) =
-            radiosity_lightmap(&scene, &layout, opts, &bake_settings, progress)?;
-        let non_finite = drop_non_finite(&mut lightmap, "radiosity", progress);
-        let quality = map_quality(&scene, &scene_atlas, &layout, &lightmap, &atlas_settings);
-        report["radiosity"] = radiosity_report;
-        report["radiosity"]["non_finite_texels"] = json!(non_finite);
-        report["radiosity"]["map_quality"] = json!(quality);
-        report["radiosity"]["bake"] = json!(stats);
-        maps_written.push(("radiosity", lightmap));
-    }
-    if let (Some(maps), [_, (_, radiosity)]) = (&photon_maps, &maps_written[..]) {
-        if opts.indirect == PhotonIndirect::Gather {
-            let stage = progress.stage("photon study", 0);
-            let reference = LightmapLookup::new(
-                radiosity.width,
-                radiosity.height,
-                radiosity.rgba(Component::Indirect, atlas_settings.padding),
-                scene_atlas.triangle_uvs(&scene),
-            );
-            let points = compare::photon_convergence(
-                &scene,
-                maps,
-                &photon_settings,
-                q.gather_rays,
-                &reference,
-            );
-            progress.finish(stage);
-            report["photon_convergence"] = json!(points);
-        }
-    }
-    drop(photon_maps);
-
-    // Probes read the light map the .glb carries: photon mapping's, else radiosity's.
-    let probe_file = if opts.probes {
-        let (_, map) = &maps_written[0];
-        let lookup = LightmapLookup::new(
-            map.width,
-            map.height,
-            map.rgba(Component::Total, atlas_settings.padding),
-            scene_atlas.triangle_uvs(&scene),
-        );
-        let settings = ProbeSettings {
-            max_probes: opts.max_probes,
-            rays: q.probe_rays,
-        };
-        let (file, probe_report) = bake_probes(&scene, &lookup, &settings, opts.seed, progress);
-        report["probes"] = probe_report;
-        Some(file)
-    } else {
-        None
+    // Each of the bake's two half-bakes gathers half the rays; direct light is cheap and
+    // sampled to its error target in each.
+    let estimator = PhotonEstimator {
+        scene,
+        maps: &maps,
+        direct: inputs.quality.direct,
+        gather_rays: inputs.quality.gather_rays.div_ceil(2),
+        indirect: opts.indirect,
     };
+    let stage = progress.stage("light map", inputs.layout.covered_count() as u64);
+    let counter = stage.counter();
+    let (mut map, bake_stats) = bake(inputs.layout, &estimator, &inputs.bake_settings, &counter);
+    drop(counter);
+    progress.finish(stage);
+    let non_finite_texels = drop_non_finite(&mut map, "photon", progress);
+    let map_quality = map_quality(inputs, &map);
+    progress.note(&quality_line("photon", &map_quality));
+    let report = PhotonReport {
+        map_quality,
+        photons: maps.stats.clone(),
+        energy_imbalance: maps.stats.energy_imbalance(),
+        photon_bytes: std::mem::size_of::<crate::photon::Photon>(),
+        global_map_bytes: maps.global.memory_bytes(),
+        caustic_map_bytes: maps.caustic.memory_bytes(),
+        bake: bake_stats,
+        indirect: opts.indirect,
+        non_finite_texels,
+    };
+    let map = MethodMap {
+        method: "photon",
+        map,
+    };
+    (map, report, maps)
+}
 
+/// The photon-convergence study of a `--method both` bake (stage "photon study"): the
+/// photon maps' indirect light against the radiosity map's.
+fn photon_study(
+    inputs: &BakeInputs,
+    maps: &PhotonMaps,
+    radiosity: &Lightmap,
+    progress: &mut Progress,
+) -> Vec<ConvergencePoint> {
+    let stage = progress.stage("photon study", 0);
+    let reference = LightmapLookup::new(
+        radiosity.width,
+        radiosity.height,
+        radiosity.rgba(Component::Indirect, inputs.atlas_settings.padding),
+        inputs.scene_atlas.triangle_uvs(inputs.scene),
+    );
+    let points = compare::photon_convergence(
+        inputs.scene,
+        maps,
+        &photon_settings(inputs.opts, &inputs.quality),
+        inputs.quality.gather_rays,
+        &reference,
+    );
+    progress.finish(stage);
+    points
+}
+
+/// Writes every method's light maps, scene.glb (from the first method's total map, every
+/// page of it) and probes.json (stage "output"); returns the .glb's account.
+fn write_outputs(
+    inputs: &BakeInputs,
+    dir: &OutputDir,
+    maps: &[MethodMap],
+    probes: Option<&ProbeFile>,
+    progress: &mut Progress,
+) -> Result<GlbReport> {
+    let padding = inputs.atlas_settings.padding;
     // Progress in files: per method and page three EXRs, a PNG and the noise EXR; the .glb.
-    let files: u64 = maps_written
+    let files: u64 = maps
         .iter()
-        .map(|(_, map)| u64::from(map.pages) * LIGHTMAP_FILES_PER_PAGE)
+        .map(|m| u64::from(m.map.pages) * LIGHTMAP_FILES_PER_PAGE)
         .sum::<u64>()
         + 1;
     let stage = progress.stage("output", files);
     let written = stage.counter();
-    for (method, lightmap) in &maps_written {
-        write_lightmaps(&dir, method, lightmap, atlas_settings.padding, &written)?;
+    for m in maps {
+        write_lightmaps(dir, m.method, &m.map, padding, &written)?;
     }
-    // The .glb carries the photon map when there is one (the radiosity one otherwise), every
-    // page of it.
-    let (_, glb_map) = &maps_written[0];
-    let pages = page_images(glb_map, Component::Total, atlas_settings.padding);
+    let pages = page_images(&maps[0].map, Component::Total, padding);
     let glb_path = dir.join("scene.glb");
     let glb = output::write_lightmapped_glb(
-        &scene.source,
-        &scene_atlas.lightmapped_primitives(&scene),
+        &inputs.scene.source,
+        &inputs.scene_atlas.lightmapped_primitives(inputs.scene),
         &pages,
-        opts.glb_encoding,
+        inputs.opts.glb_encoding,
         &glb_path,
     )
     .map_err(|e| Error::output(&glb_path, e))?;
     written(1);
     drop(written);
-    report["glb"] = json!({ "lightmap_intensity": glb.lightmap_intensity, "encoding": opts.glb_encoding, "bytes": glb.byte_length });
-    if let Some(file) = &probe_file {
+    if let Some(file) = probes {
         let path = dir.join("probes.json");
         output::write_report(&path, file).map_err(|e| Error::output(&path, e))?;
     }
     progress.finish(stage);
-    report["stages"] = json!(progress.timings);
-    report["seconds"] = json!(progress.timings.iter().map(|t| t.seconds).sum::<f64>());
-    report["peak_memory_mib"] = json!(peak_memory_mib());
-    let report_path = dir.join("report.json");
-    output::write_report(&report_path, &report).map_err(|e| Error::output(&report_path, e))?;
-    output::write_report_html(dir.path(), &report)
-        .map_err(|e| Error::output(&dir.join("report.html"), e))?;
-    let out = dir.commit().map_err(|e| Error::output(&out, e))?;
-    if opts.method == Method::Both {
-        run_compare(&out, progress)?;
-    }
-    Ok(Baked { out, report })
+    Ok(GlbReport {
+        lightmap_intensity: glb.lightmap_intensity,
+        encoding: inputs.opts.glb_encoding,
+        bytes: glb.byte_length,
+    })
 }
 
-/// Places and bakes the light probes of `scene` from its total light map `lookup` (stages
-/// "probe place" and "probes"): the file to write and the report's "probes" entry.
+/// Places and bakes the light probes from the total light map `map` (stages "probe place"
+/// and "probes"): the file to write and the report's account.
 fn bake_probes(
-    scene: &Scene,
-    lookup: &LightmapLookup,
-    settings: &ProbeSettings,
-    seed: u64,
+    inputs: &BakeInputs,
+    map: &Lightmap,
     progress: &mut Progress,
-) -> (ProbeFile, serde_json::Value) {
+) -> (ProbeFile, ProbeReport) {
+    let scene = inputs.scene;
+    let lookup = LightmapLookup::new(
+        map.width,
+        map.height,
+        map.rgba(Component::Total, inputs.atlas_settings.padding),
+        inputs.scene_atlas.triangle_uvs(scene),
+    );
+    let settings = ProbeSettings {
+        max_probes: inputs.opts.max_probes,
+        rays: inputs.quality.probe_rays,
+    };
+    let seed = inputs.opts.seed;
     let stage = progress.stage("probe place", 0);
-    let placement = crate::probe::place(scene, settings, seed);
+    let placement = crate::probe::place(scene, &settings, seed);
     progress.finish(stage);
     let stage = progress.stage("probes", placement.positions.len() as u64);
     let counter = stage.counter();
     let baked = crate::probe::bake_probes(
         scene,
-        lookup,
+        &lookup,
         &placement.positions,
-        settings,
+        &settings,
         seed,
         &counter,
     );
@@ -477,15 +597,15 @@ fn bake_probes(
         placement.levels,
         baked.rays as f64 / seconds.max(1e-9) / 1e6
     ));
-    let report = json!({
-        "settings": settings,
-        "count": baked.probes.len(),
-        "candidates": placement.candidates,
-        "inside_solids": placement.inside_solids,
-        "levels": placement.levels,
-        "rays_per_probe": baked.rays_per_probe,
-        "rays": baked.rays,
-    });
+    let report = ProbeReport {
+        settings,
+        count: baked.probes.len(),
+        candidates: placement.candidates,
+        inside_solids: placement.inside_solids,
+        levels: placement.levels,
+        rays_per_probe: baked.rays_per_probe,
+        rays: baked.rays,
+    };
     (ProbeFile::new(&baked), report)
 }
 
@@ -514,17 +634,12 @@ fn drop_non_finite(map: &mut Lightmap, method: &str, progress: &Progress) -> usi
 }
 
 /// The map-quality figures of a baked light map ([`crate::lightmap::quality`]).
-fn map_quality(
-    scene: &Scene,
-    scene_atlas: &SceneAtlas,
-    layout: &crate::lightmap::TexelLayout,
-    map: &Lightmap,
-    atlas: &AtlasSettings,
-) -> MapQuality {
-    let triangles: Vec<Option<SeamTriangle>> = scene_atlas
-        .triangle_uvs(scene)
+fn map_quality(inputs: &BakeInputs, map: &Lightmap) -> MapQuality {
+    let triangles: Vec<Option<SeamTriangle>> = inputs
+        .scene_atlas
+        .triangle_uvs(inputs.scene)
         .into_iter()
-        .zip(&scene.triangles)
+        .zip(&inputs.scene.triangles)
         .map(|(uv, t)| {
             uv.map(|uv| SeamTriangle {
                 corners: [t.v0, t.v1, t.v2],
@@ -532,7 +647,12 @@ fn map_quality(
             })
         })
         .collect();
-    crate::lightmap::quality::measure(map, &triangles, atlas.padding, layout.leak_candidates)
+    crate::lightmap::quality::measure(
+        map,
+        &triangles,
+        inputs.atlas_settings.padding,
+        inputs.layout.leak_candidates,
+    )
 }
 
 /// The map-quality figures as one terminal line.
@@ -552,16 +672,15 @@ fn quality_line(method: &str, q: &MapQuality) -> String {
     )
 }
 
-/// Fills the atlas from a radiosity solution of the scene.
+/// Solves the radiosity system (stage "radiosity") and fills the atlas from the solution
+/// ("rad. map"): the map and its report.
 fn radiosity_lightmap(
-    scene: &Scene,
-    layout: &crate::lightmap::TexelLayout,
-    opts: &BakeOptions,
-    bake_settings: &BakeSettings,
+    inputs: &BakeInputs,
     progress: &mut Progress,
-) -> Result<(Lightmap, BakeStats, serde_json::Value)> {
+) -> Result<(MethodMap, RadiosityReport)> {
+    let (opts, scene, layout) = (inputs.opts, inputs.scene, inputs.layout);
     let settings = RadiositySettings {
-        seed: bake_settings.seed,
+        seed: inputs.bake_settings.seed,
         patch_size: opts.patch_size,
         hemicube_resolution: opts.hemicube,
         form_factors: opts.form_factors,
@@ -577,31 +696,43 @@ fn radiosity_lightmap(
     progress.finish(stage);
     let stage = progress.stage("rad. map", layout.covered_count() as u64);
     let counter = stage.counter();
-    let (lightmap, stats) = bake(
+    let (mut map, bake_stats) = bake(
         layout,
         &RadiosityEstimator {
             scene,
             solution: &solution,
         },
-        bake_settings,
+        &inputs.bake_settings,
         &counter,
     );
     drop(counter);
     progress.finish(stage);
-    let mut report = json!(solution.stats);
-    report["texels_per_patch"] = texels_per_patch(scene, layout, &solution.patches);
+    let non_finite_texels = drop_non_finite(&mut map, "radiosity", progress);
     let specular = compare::specular_meshes(scene);
-    if !specular.is_empty() {
-        let note = format!(
+    let outside_model = (!specular.is_empty()).then(|| {
+        format!(
             "outside radiosity's model: mirror and glass surfaces ({}) are not patches, only \
              occluders; their reflections, refractions and caustics are missing from the \
              radiosity maps",
             specular.join(", ")
-        );
+        )
+    });
+    if let Some(note) = &outside_model {
         progress.note(&format!("note: {note}"));
-        report["outside_model"] = json!(note);
     }
-    Ok((lightmap, stats, report))
+    let report = RadiosityReport {
+        texels_per_patch: texels_per_patch(scene, layout, &solution.patches),
+        solve: solution.stats,
+        outside_model,
+        non_finite_texels,
+        map_quality: map_quality(inputs, &map),
+        bake: bake_stats,
+    };
+    let map = MethodMap {
+        method: "radiosity",
+        map,
+    };
+    Ok((map, report))
 }
 
 /// How many atlas texels each patch covers (those with a sample on its front face), as
@@ -609,9 +740,9 @@ fn radiosity_lightmap(
 /// samples, which the light map cannot show (patches much smaller than texels).
 fn texels_per_patch(
     scene: &Scene,
-    layout: &crate::lightmap::TexelLayout,
+    layout: &TexelLayout,
     patches: &crate::radiosity::PatchSet,
-) -> serde_json::Value {
+) -> TexelsPerPatch {
     let mut count = vec![0usize; patches.len()];
     let mut last_texel = vec![usize::MAX; patches.len()];
     for t in 0..layout.texel_count() {
@@ -626,12 +757,12 @@ fn texels_per_patch(
             }
         }
     }
-    json!({
-        "min": count.iter().min().copied().unwrap_or(0),
-        "mean": count.iter().sum::<usize>() as f64 / count.len().max(1) as f64,
-        "max": count.iter().max().copied().unwrap_or(0),
-        "patches_without_texels": count.iter().filter(|&&c| c == 0).count(),
-    })
+    TexelsPerPatch {
+        min: count.iter().min().copied().unwrap_or(0),
+        mean: count.iter().sum::<usize>() as f64 / count.len().max(1) as f64,
+        max: count.iter().max().copied().unwrap_or(0),
+        patches_without_texels: count.iter().filter(|&&c| c == 0).count(),
+    }
 }
 
 /// Every page of one component, page after page, as images.

@@ -1,16 +1,15 @@
 //! `kiln render`: the scene from a camera, with indirect diffuse light from the baked maps
 //! (or photon gathering, or path tracing, or none), written as linear EXR and tone-mapped PNG.
 
-use super::baked::read_report;
+use super::report::Report;
 use super::{default_out_dir, load_lightmap, BakeOptions, Progress};
 use crate::error::{Error, Result};
 use crate::lightmap::bake::Component;
 use crate::math::{Rgb, Rng};
 use crate::output::{self, RgbaImage};
 use crate::photon::{trace_photons, PhotonMaps, PhotonSettings};
-use crate::render::{render, IndirectIrradiance, IndirectMode, RenderSettings};
+use crate::render::{render, IndirectIrradiance, IndirectMode, RenderSettings, RenderStats};
 use crate::scene::{Scene, SurfaceHit};
-use serde_json::json;
 use std::path::{Path, PathBuf};
 
 /// Where the renderer takes indirect diffuse light from.
@@ -118,6 +117,22 @@ impl IndirectIrradiance for GatheredIndirect<'_> {
     }
 }
 
+/// The render's account, written beside the image as `<image>.json`.
+#[derive(serde::Serialize)]
+struct RenderReport<'a> {
+    scene: &'a str,
+    indirect: RenderIndirect,
+    width: u32,
+    height: u32,
+    spp: u32,
+    seed: u64,
+    /// The factor the PNG preview's linear values were scaled by.
+    png_exposure: f32,
+    /// `--exposure`, in stops on top of the automatic exposure.
+    png_exposure_stops: f32,
+    stats: RenderStats,
+}
+
 /// Runs `kiln render`; returns the paths written.
 ///
 /// Checks the settings first ([`RenderOptions::validate`]): a `--lightmaps` folder without a
@@ -214,25 +229,21 @@ pub fn run_render(opts: &RenderOptions, progress: &mut Progress) -> Result<Vec<P
     let exposure = output::auto_exposure(&rgba) * opts.exposure_stops.exp2();
     output::write_png_preview(&png, &rgba, exposure).map_err(|e| Error::output(&png, e))?;
     let report = exr.with_extension("json");
-    output::write_report(
-        &report,
-        &json!({
-            "scene": scene.name,
-            "indirect": opts.indirect,
-            "width": opts.width,
-            "height": opts.height,
-            "spp": opts.spp,
-            "seed": opts.seed,
-            "png_exposure": exposure,
-            "png_exposure_stops": opts.exposure_stops,
-            "stats": image.stats,
-        }),
-    )
-    .map_err(|e| Error::output(&report, e))?;
+    let account = RenderReport {
+        scene: &scene.name,
+        indirect: opts.indirect,
+        width: opts.width,
+        height: opts.height,
+        spp: opts.spp,
+        seed: opts.seed,
+        png_exposure: exposure,
+        png_exposure_stops: opts.exposure_stops,
+        stats: image.stats,
+    };
+    output::write_report(&report, &account).map_err(|e| Error::output(&report, e))?;
     if opts.out.is_none() && super::settings::holds_bake(&baked) {
         // The render landed in the bake folder: its report page shows it.
-        output::write_report_html(&baked, &read_report(&baked)?)
-            .map_err(|e| Error::output(&baked.join("report.html"), e))?;
+        Report::read(&baked)?.write_html(&baked)?;
     }
     Ok(vec![exr, png, report])
 }

@@ -47,7 +47,7 @@ pub use placement::{place, Placement, MAX_BACK_FACE_FRACTION};
 pub use sh::ShRadiance;
 
 /// How many probes, and how much work each.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 pub struct ProbeSettings {
     /// Most probe candidates placed (before those inside solids are dropped).
     pub max_probes: u32,

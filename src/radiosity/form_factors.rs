@@ -7,7 +7,7 @@
 //! estimator keeps it is measured by [`reciprocity`].
 
 use super::patches::PatchSet;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// A form-factor estimator over a fixed patch set.
 pub trait FormFactors: Sync {
@@ -23,7 +23,7 @@ pub trait FormFactors: Sync {
 }
 
 /// Summary of a set of rows' sums Σ_j F_ij (≤ 1; = 1 in a closed environment).
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct RowSumStats {
     /// Number of rows summarised.
     pub rows: usize,
@@ -56,7 +56,7 @@ impl RowSumStats {
 
 /// How far an estimator is from reciprocity, A_i F_ij = A_j F_ji, over pairs where both form
 /// factors are compared: relative error |A_i F_ij − A_j F_ji| / max(A_i F_ij, A_j F_ji).
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct ReciprocityStats {
     /// Pairs compared (those with max(F_ij, F_ji) ≥ `threshold`).
     pub pairs: usize,

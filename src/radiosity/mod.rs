@@ -58,11 +58,11 @@ pub use solution::{Irradiance, RadiositySolution};
 use crate::math::Rgb;
 use crate::scene::Scene;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 /// How form factors are computed (written to reports as "hemicube", "ray-cast").
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FormFactorMethod {
     /// The lecture's hemicube at each shooter's centroid (`hemicube_resolution` cells).
@@ -74,7 +74,7 @@ pub enum FormFactorMethod {
 
 /// How the radiosity system is solved (written to reports as "jacobi", "gauss-seidel",
 /// "shooting", the command line's spellings).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Solver {
     /// Gathering with an explicit matrix, Jacobi sweeps.
@@ -179,7 +179,7 @@ pub enum RadiosityError {
 }
 
 /// Statistics of a solve, for report.json.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RadiosityStats {
     pub patches: usize,
     /// Scene triangles left out of radiosity (no diffuse lobe): they only occlude.

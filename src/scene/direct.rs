@@ -37,7 +37,7 @@ pub struct AreaLightSampler {
 }
 
 /// How the light of area lights is estimated at one receiving point.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DirectSampling {
     /// Shadow rays per round over the area lights; 0 leaves area lights out.
     pub shadow_rays: u32,

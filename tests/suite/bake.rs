@@ -104,8 +104,8 @@ fn square_emitter_over_black_floor() {
     );
     assert!(probed > 500);
     // No shadow-ray noise at all: the two independent half-bakes agree bit for bit.
-    let quality = &b.report["photon"]["map_quality"];
-    assert_eq!(quality["noise_p95"], 0.0, "map quality {quality}");
+    let quality = &b.report.photon.as_ref().unwrap().map_quality;
+    assert_eq!(quality.noise_p95, 0.0, "map quality {quality:?}");
 }
 
 /// One furnace texel: its first sample's position, whether it lies on a junction (a sample
@@ -291,9 +291,7 @@ fn glass_slab_caustic() {
     let mean = under.iter().sum::<f64>() / m;
     let rms = (under.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / m).sqrt();
     let worst = under.iter().fold(0.0f64, |w, e| w.max(e.abs()));
-    let caustic = b.report["photon"]["photons"]["stored_caustic"]
-        .as_f64()
-        .unwrap();
+    let caustic = b.report.photon.as_ref().unwrap().photons.stored_caustic as f64;
     // Caustic photons within the probed square (the slab's shadow, 1 m², less the margin).
     let n_probed = caustic * (1.0 - 2.0 * (margin as f64 + 0.025)).powi(2);
     let sigma_mean = (c * (1.0 - p) / n_probed).sqrt();

@@ -647,3 +647,39 @@ fn kiln_toml_beside_the_scene_sets_flags_the_command_line_overrides() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `kiln render` refuses light maps baked for another version of the scene (here the floor
+/// scaled by half, so its chart moved in the atlas) with one line naming the bake's report,
+/// instead of reading them with the wrong texels; the unchanged scene renders.
+#[test]
+fn render_refuses_maps_baked_for_another_atlas() {
+    let dir = fresh_dir("changed-scene");
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/data-uri.gltf"),
+    )
+    .unwrap();
+    let scene = dir.join("scene.gltf");
+    std::fs::write(&scene, &text).unwrap();
+    let kiln = |args: &str| {
+        let args: Vec<String> = args.split(' ').map(String::from).collect();
+        run_kiln(&dir, &args, Duration::from_secs(120))
+    };
+    let (code, stderr) =
+        kiln("--quiet bake scene.gltf --quality preview --texels-per-unit 20 --out out");
+    assert_eq!(code, Some(0), "{stderr}");
+    let render =
+        "--quiet render scene.gltf --lightmaps out --width 16 --height 16 --spp 1 --out r.png";
+    let (code, stderr) = kiln(render);
+    assert_eq!(code, Some(0), "{stderr}");
+
+    let mut changed: serde_json::Value = serde_json::from_str(&text).unwrap();
+    changed["nodes"][0]["scale"] = serde_json::json!([0.5, 1.0, 0.5]);
+    std::fs::write(&scene, changed.to_string()).unwrap();
+    let (code, stderr) = kiln(render);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("report.json") && stderr.contains("bake again"),
+        "{stderr}"
+    );
+}

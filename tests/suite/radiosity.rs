@@ -552,10 +552,15 @@ fn a_bake_uses_the_chosen_form_factors_and_solver() {
         &mut Progress::new(true),
     )
     .unwrap();
-    let r = &baked.report["radiosity"];
+    // The report spells them as the command line does.
+    let report: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
+    let r = &report["radiosity"];
     assert_eq!(r["form_factors"], "ray-cast", "{r}");
     assert_eq!(r["solver"], "gauss-seidel", "{r}");
-    assert!(r["residual"].as_f64().unwrap() <= 1e-4, "{r}");
+    let solve = &baked.report.radiosity.as_ref().unwrap().solve;
+    assert_eq!(solve.solver, kiln::radiosity::Solver::GaussSeidel);
+    assert!(solve.residual <= 1e-4, "{solve:?}");
     assert!(out.join("radiosity/total.exr").is_file());
     std::fs::remove_dir_all(&out).unwrap();
 }

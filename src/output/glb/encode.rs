@@ -14,7 +14,7 @@ use crate::output::png::{encode_png, quantise_u8, srgb_oetf};
 use crate::output::{OutputError, RgbaImage};
 
 /// How the light-map pages are stored in the .glb's PNGs (`kiln bake --glb-encoding`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum LightmapEncoding {
     /// RGB, 8 bits: sRGB_OETF(E / k), dithered, with k the 99.9th percentile of the covered

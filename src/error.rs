@@ -1,6 +1,7 @@
 //! Typed errors. Bad input names the file and, where there is one, the node, mesh or accessor
 //! that is wrong; the CLI prints it on one line and exits with [`Error::exit_code`].
 
+use crate::output::OutputError;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, thiserror::Error)]
@@ -13,9 +14,15 @@ pub enum Error {
     /// it must be and what it got.
     #[error("{flag} {message}")]
     Setting { flag: &'static str, message: String },
-    /// Writing an output file failed.
-    #[error("{}: cannot write: {message}", path.display())]
-    Output { path: PathBuf, message: String },
+    /// Writing an output file failed. `path` is the file or folder as the user will find it
+    /// (not the temporary folder a bake writes into); the message says it once, then the
+    /// cause ([`OutputError::reason`]). `source` keeps the cause's type.
+    #[error("{}: cannot write: {}", path.display(), source.reason())]
+    Output {
+        path: PathBuf,
+        #[source]
+        source: OutputError,
+    },
 }
 
 impl Error {
@@ -26,10 +33,30 @@ impl Error {
         }
     }
 
-    pub fn output(path: &Path, message: impl std::fmt::Display) -> Error {
+    /// Writing `path` failed for `source`.
+    pub fn output(path: &Path, source: OutputError) -> Error {
         Error::Output {
             path: path.to_path_buf(),
-            message: message.to_string(),
+            source,
+        }
+    }
+
+    /// A file or folder operation on `path` failed.
+    pub fn io(path: &Path, source: std::io::Error) -> Error {
+        Error::output(path, OutputError::io(path, source))
+    }
+
+    /// This error with every path inside `from` said as the same path inside `to`: a bake
+    /// writes into a temporary folder, but the user knows only the folder it becomes.
+    pub fn with_folder(self, from: &Path, to: &Path) -> Error {
+        match self {
+            Error::Output { path, source } => Error::Output {
+                path: path
+                    .strip_prefix(from)
+                    .map_or_else(|_| path.clone(), |rest| to.join(rest)),
+                source,
+            },
+            other => other,
         }
     }
 

@@ -473,10 +473,18 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("kiln: error: {e:#}");
-            let code = e
-                .downcast_ref::<kiln::error::Error>()
-                .map_or(1, |k| k.exit_code());
+            // kiln's own errors say their cause in their message (once, without the paths of
+            // temporary files); other errors show their chain.
+            let code = match e.downcast_ref::<kiln::error::Error>() {
+                Some(k) => {
+                    eprintln!("kiln: error: {k}");
+                    k.exit_code()
+                }
+                None => {
+                    eprintln!("kiln: error: {e:#}");
+                    1
+                }
+            };
             ExitCode::from(code as u8)
         }
     }

@@ -37,7 +37,7 @@ mod report;
 mod report_html;
 mod source;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 pub use self::exr::{read_exr, write_exr};
 pub use self::image::RgbaImage;
@@ -136,4 +136,26 @@ pub enum OutputError {
         /// Width and height of the second.
         b: (u32, u32),
     },
+}
+
+impl OutputError {
+    /// A file or folder operation on `path` failed.
+    pub fn io(path: &Path, source: std::io::Error) -> OutputError {
+        OutputError::Io {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+
+    /// Why, without the path of the file being written (the caller names that file once, as
+    /// the user will find it); paths of other files (the source glTF) stay.
+    pub fn reason(&self) -> String {
+        match self {
+            OutputError::Io { source, .. } => source.to_string(),
+            OutputError::Exr { source, .. } => format!("OpenEXR: {source}"),
+            OutputError::Png { source, .. } => format!("PNG: {source}"),
+            OutputError::Json { source, .. } => format!("JSON: {source}"),
+            other => other.to_string(),
+        }
+    }
 }

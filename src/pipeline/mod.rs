@@ -270,25 +270,41 @@ struct MethodMap {
 /// [`validate_for_scene`] once the scene is loaded) before anything is written.
 pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
     opts.validate()?;
-    let quality = opts.quality.settings();
     let out = opts.out_dir();
     let scene = load_scene(opts, progress)?;
     let dir = OutputDir::create(&out).map_err(|e| Error::output(&out, e))?;
+    let report =
+        bake_into(&dir, opts, &scene, progress).map_err(|e| e.with_folder(dir.path(), &out))?;
+    let out = dir.commit().map_err(|e| Error::output(&out, e))?;
+    if opts.method == Method::Both {
+        run_compare(&out, progress)?;
+    }
+    Ok(Baked { out, report })
+}
+
+/// Every step of a bake after loading, writing into `dir`: the report.
+fn bake_into(
+    dir: &OutputDir,
+    opts: &BakeOptions,
+    scene: &Scene,
+    progress: &mut Progress,
+) -> Result<Report> {
+    let quality = opts.quality.settings();
     let atlas_settings = AtlasSettings {
-        texels_per_unit: texel_density(opts, &scene, &quality, progress),
+        texels_per_unit: texel_density(opts, scene, &quality, progress),
         max_size: opts.max_atlas,
         ..AtlasSettings::default()
     };
     let stage = progress.stage("atlas", 0);
-    let scene_atlas = unwrap(&scene, &atlas_settings)?;
+    let scene_atlas = unwrap(scene, &atlas_settings)?;
     progress.finish(stage);
     let stage = progress.stage("texels", 1000);
-    let layout = scene_atlas.texels(&scene, quality.samples_per_texel, &stage.fraction());
+    let layout = scene_atlas.texels(scene, quality.samples_per_texel, &stage.fraction());
     progress.finish(stage);
     let inputs = BakeInputs {
         opts,
         quality,
-        scene: &scene,
+        scene,
         scene_atlas: &scene_atlas,
         layout: &layout,
         atlas_settings,
@@ -354,11 +370,7 @@ pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
     };
     report.write(dir.path())?;
     report.write_html(dir.path())?;
-    let out = dir.commit().map_err(|e| Error::output(&out, e))?;
-    if opts.method == Method::Both {
-        run_compare(&out, progress)?;
-    }
-    Ok(Baked { out, report })
+    Ok(report)
 }
 
 /// Loads the scene (stage "load"), refuses one without lights and checks the settings
@@ -793,7 +805,7 @@ fn write_lightmaps(
     written: &(dyn Fn(u64) + Sync),
 ) -> Result<()> {
     let folder = dir.join(method);
-    std::fs::create_dir_all(&folder).map_err(|e| Error::output(&folder, e))?;
+    std::fs::create_dir_all(&folder).map_err(|e| Error::io(&folder, e))?;
     let suffix = |page: usize| {
         if page == 0 {
             String::new()

@@ -218,7 +218,7 @@ pub fn run_render(opts: &RenderOptions, progress: &mut Progress) -> Result<Vec<P
     let out = opts.out.clone().unwrap_or_else(|| baked.join("render.png"));
     let (exr, png) = (out.with_extension("exr"), out.with_extension("png"));
     if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).map_err(|e| Error::output(parent, e))?;
+        std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
     }
     let rgba = RgbaImage {
         width: image.width,

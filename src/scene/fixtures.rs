@@ -542,7 +542,7 @@ impl SceneBuilder {
 
     /// Writes the scene as the self-contained glTF file `path`.
     pub fn write(&self, path: &Path) -> Result<()> {
-        std::fs::write(path, self.to_gltf().to_string()).map_err(|e| Error::output(path, e))
+        std::fs::write(path, self.to_gltf().to_string()).map_err(|e| Error::io(path, e))
     }
 
     /// Writes the scene as `<name>.gltf` in a fresh temporary folder, loads it (its
@@ -555,7 +555,7 @@ impl SceneBuilder {
             COUNTER.fetch_add(1, Ordering::Relaxed)
         ));
         let path = dir.join(format!("{name}.gltf"));
-        std::fs::create_dir_all(&dir).map_err(|e| Error::output(&dir, e))?;
+        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
         self.write(&path)?;
         let scene = crate::scene::load(&path);
         // Best effort: a leftover temporary folder is harmless.

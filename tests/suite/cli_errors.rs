@@ -683,3 +683,27 @@ fn render_refuses_maps_baked_for_another_atlas() {
         "{stderr}"
     );
 }
+
+/// An output folder that cannot be made gets one line that names it once, as the user typed
+/// it, with the operating system's reason, and not the temporary folder kiln writes into.
+#[test]
+fn an_unwritable_output_is_named_once_without_the_temporary_folder() {
+    let dir = fresh_dir("unwritable");
+    let args: Vec<String> = format!(
+        "--quiet bake {} --quality preview --texels-per-unit 20 --out /proc/kiln-nope",
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/data-uri.gltf")
+            .display()
+    )
+    .split(' ')
+    .map(String::from)
+    .collect();
+    let (code, stderr) = run_kiln(&dir, &args, Duration::from_secs(60));
+    assert_eq!(code, Some(1), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    assert_eq!(stderr.matches("/proc/kiln-nope").count(), 1, "{stderr}");
+    assert!(
+        !stderr.contains(".tmp") && stderr.contains("cannot write: No such file"),
+        "{stderr}"
+    );
+}

@@ -343,7 +343,7 @@ fn bake_into(
         .then(|| bake_probes(&inputs, &maps[0].map, progress));
     let glb = write_outputs(
         &inputs,
-        &dir,
+        dir,
         &maps,
         probes.as_ref().map(|p| &p.0),
         progress,

@@ -162,6 +162,7 @@ pub fn content_type(path: &Path) -> &'static str {
         Some("glb") => "model/gltf-binary",
         Some("gltf") => "model/gltf+json",
         Some("png") => "image/png",
+        Some("svg") => "image/svg+xml",
         Some("jpg" | "jpeg") => "image/jpeg",
         Some("exr") => "image/x-exr",
         Some("wasm") => "application/wasm",

@@ -217,8 +217,8 @@ function showImages( which, report ) {
 		];
 		for ( const [ name, what ] of maps ) images.append( figure( `compare/${ name }.png`, `photon vs radiosity, ${ what }, atlas (red: photon brighter, blue: darker, ±50 %)` ) );
 		for ( const [ name, what ] of maps ) images.append( figure( `compare/camera-${ name }.png`, `photon vs radiosity, ${ what }, seen from the camera` ) );
-		images.append( figure( 'compare/radiosity-residual.png', 'radiosity residual against solver step (log10)' ) );
-		images.append( figure( 'compare/photon-convergence.png', 'photon-map error against photon count (log10)' ) );
+		images.append( figure( 'compare/radiosity-residual.svg', 'radiosity residual against solver step (log10)' ) );
+		images.append( figure( 'compare/photon-convergence.svg', 'photon-map error against photon count (log10)' ) );
 
 	}
 

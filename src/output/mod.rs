@@ -32,6 +32,7 @@ mod dir;
 mod exr;
 pub mod glb;
 mod image;
+mod plot;
 mod png;
 mod report;
 mod report_html;
@@ -50,8 +51,9 @@ pub use difference::{
 };
 pub use dir::{occupant, remove_unfinished, Occupant, OutputDir};
 pub use glb::{write_lightmapped_glb, LightmapEncoding, LightmappedGlb, LightmappedPrimitive};
+pub use plot::{write_plot, Plot, Series};
 pub use report::write_report;
-pub use report_html::{write_report_html, Plot, ReportPage, Series, Table};
+pub use report_html::{write_report_html, ReportPage, Table};
 
 /// Why an output file could not be written or an input file read.
 #[derive(Debug, thiserror::Error)]
@@ -127,6 +129,12 @@ pub enum OutputError {
         height: u32,
         /// Number of pixels held.
         len: usize,
+    },
+    /// A plot could not be drawn.
+    #[error("plot: {what}")]
+    Plot {
+        /// What `plotters` said.
+        what: String,
     },
     /// Two images compared have different sizes.
     #[error("images differ in size: {}×{} and {}×{}", a.0, a.1, b.0, b.1)]

@@ -20,16 +20,10 @@ use std::path::Path;
 use serde_json::Value;
 
 use super::png::write_file;
-use super::OutputError;
+use super::{OutputError, Plot};
 
 /// Methods whose light maps a bake folder may hold, each in a folder of its name.
 const METHODS: [&str; 2] = ["photon", "radiosity"];
-/// Plot size in CSS pixels.
-const PLOT_WIDTH: f64 = 480.0;
-const PLOT_HEIGHT: f64 = 240.0;
-/// Plot margins (left for the axis labels, bottom for the x labels) in CSS pixels.
-const PLOT_LEFT: f64 = 48.0;
-const PLOT_BOTTOM: f64 = 28.0;
 
 /// What report.html shows of a bake, besides the images it finds in the folder.
 pub struct ReportPage<'a> {
@@ -50,20 +44,6 @@ pub struct ReportPage<'a> {
     pub tables: Vec<Table>,
 }
 
-/// An SVG plot with a log₁₀ y axis and a linear x axis.
-pub struct Plot {
-    pub caption: String,
-    pub series: Vec<Series>,
-}
-
-/// One line of a plot: (x, y) points with y > 0 (others are left out).
-pub struct Series {
-    pub label: &'static str,
-    /// A CSS colour.
-    pub colour: &'static str,
-    pub points: Vec<(f64, f64)>,
-}
-
 /// A section of the report shown as nested tables: an object as key/value rows, an array of
 /// objects as one row each under the union of their keys, any other array (up to 32 items)
 /// inline.
@@ -79,7 +59,7 @@ pub fn write_report_html(dir: &Path, report: &ReportPage) -> Result<(), OutputEr
     page.headline(report);
     page.light_maps(dir);
     page.comparison(dir);
-    page.plots(&report.plots);
+    page.plots(&report.plots)?;
     for table in &report.tables {
         page.heading(&table.heading);
         page.table(&table.value);
@@ -177,9 +157,9 @@ impl Page {
     }
 
     /// The plots side by side under "Convergence", when there are any.
-    fn plots(&mut self, plots: &[Plot]) {
+    fn plots(&mut self, plots: &[Plot]) -> Result<(), OutputError> {
         if plots.is_empty() {
-            return;
+            return Ok(());
         }
         self.heading("Convergence");
         self.body.push_str("<div class=\"row\">\n");
@@ -187,11 +167,12 @@ impl Page {
             let _ = writeln!(
                 self.body,
                 "<figure>{}<figcaption>{}</figcaption></figure>",
-                log_plot(&plot.series),
+                plot.to_svg()?,
                 escape(&plot.caption)
             );
         }
         self.body.push_str("</div>\n");
+        Ok(())
     }
 
     fn figure(&mut self, src: &str, caption: &str) {
@@ -225,89 +206,6 @@ vertical-align:top;text-align:left}th{background:#f3f3f3}td.n{text-align:right;\
 font-variant-numeric:tabular-nums}.row{display:flex;flex-wrap:wrap;gap:12px}\
 figure{margin:0}img{max-width:420px;max-height:420px;image-rendering:pixelated;\
 border:1px solid #ccc}.warn{color:#a40}code{font-size:90%}";
-
-/// An SVG plot of `series` with a log₁₀ y axis (grid lines at the decades) and a linear x
-/// axis, labelled at its ends.
-fn log_plot(series: &[Series]) -> String {
-    let positive = || {
-        series
-            .iter()
-            .flat_map(|s| &s.points)
-            .filter(|p| p.1 > 0.0 && p.1.is_finite() && p.0.is_finite())
-    };
-    let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for &(x, y) in positive() {
-        let ly = y.log10();
-        (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(ly), y1.max(ly));
-    }
-    if x0 > x1 {
-        return "<p>(nothing to plot)</p>".into();
-    }
-    let (y0, y1) = (y0.floor(), y1.ceil().max(y0.floor() + 1.0));
-    let x1 = if x1 > x0 { x1 } else { x0 + 1.0 };
-    let (w, h) = (
-        PLOT_WIDTH - PLOT_LEFT - 8.0,
-        PLOT_HEIGHT - PLOT_BOTTOM - 8.0,
-    );
-    let px = |x: f64| PLOT_LEFT + (x - x0) / (x1 - x0) * w;
-    let py = |ly: f64| 8.0 + (y1 - ly) / (y1 - y0) * h;
-    let mut svg = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{PLOT_WIDTH}\" height=\"{PLOT_HEIGHT}\" \
-         font-size=\"11\">"
-    );
-    let mut decade = y0;
-    while decade <= y1 {
-        let y = py(decade);
-        let _ = write!(
-            svg,
-            "<line x1=\"{PLOT_LEFT}\" y1=\"{y:.1}\" x2=\"{:.1}\" y2=\"{y:.1}\" stroke=\"#ddd\"/>\
-             <text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">1e{decade}</text>",
-            PLOT_LEFT + w,
-            PLOT_LEFT - 4.0,
-            y + 4.0
-        );
-        decade += 1.0;
-    }
-    let base = PLOT_HEIGHT - PLOT_BOTTOM + 14.0;
-    let _ = write!(
-        svg,
-        "<text x=\"{PLOT_LEFT}\" y=\"{base}\">{}</text><text x=\"{:.1}\" y=\"{base}\" \
-         text-anchor=\"end\">{}</text>",
-        short(x0),
-        PLOT_LEFT + w,
-        short(x1)
-    );
-    for (i, s) in series.iter().enumerate() {
-        let points: Vec<String> = s
-            .points
-            .iter()
-            .filter(|p| p.1 > 0.0 && p.1.is_finite() && p.0.is_finite())
-            .map(|&(x, y)| format!("{:.1},{:.1}", px(x), py(y.log10())))
-            .collect();
-        let _ = write!(
-            svg,
-            "<polyline fill=\"none\" stroke=\"{}\" stroke-width=\"1.5\" points=\"{}\"/>\
-             <text x=\"{:.1}\" y=\"{:.1}\" fill=\"{}\">{}</text>",
-            s.colour,
-            points.join(" "),
-            PLOT_LEFT + w - 4.0,
-            20.0 + 14.0 * i as f64,
-            s.colour,
-            escape(s.label)
-        );
-    }
-    svg.push_str("</svg>");
-    svg
-}
-
-/// A number for an axis label: integers as such, others with 3 significant digits.
-fn short(x: f64) -> String {
-    if x.fract() == 0.0 && x.abs() < 1e9 {
-        format!("{x}")
-    } else {
-        format!("{x:.3}")
-    }
-}
 
 /// The names in `dir` that start with `prefix` and end with `suffix`, in natural page order
 /// (`total.png`, `total-1.png`, `total-2.png`, …, `total-10.png`).

@@ -27,9 +27,9 @@ use crate::scene::DirectSampling;
 use crate::scene::{Scene, SurfaceHit};
 use glam::Vec2;
 use rayon::prelude::*;
-use serde_json::json;
+use serde::Serialize;
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Running sums of one group's texel comparison.
 #[derive(Clone, Copy, Debug, Default)]
@@ -51,17 +51,66 @@ impl Accumulator {
         self.texels += 1;
     }
 
-    fn to_json(self) -> serde_json::Value {
-        json!({
-            "mean_ratio": if self.radiosity > 0.0 { self.photon / self.radiosity } else { f64::NAN },
-            "rms_relative_difference": (self.squared_relative / self.texels.max(1) as f64).sqrt(),
-            "texels": self.texels,
-        })
+    fn group(self) -> GroupComparison {
+        GroupComparison {
+            mean_ratio: (self.radiosity > 0.0).then(|| self.photon / self.radiosity),
+            rms_relative_difference: (self.squared_relative / self.texels.max(1) as f64).sqrt(),
+            texels: self.texels,
+        }
     }
 }
 
+/// `compare/summary.json`: photon against radiosity, per light component.
+#[derive(Clone, Debug, Serialize)]
+pub struct CompareSummary {
+    pub scene: String,
+    pub direct: ComponentComparison,
+    pub indirect: ComponentComparison,
+    pub total: ComponentComparison,
+    /// Meshes whose mirror or glass materials radiosity does not model.
+    pub outside_radiosity_model: Vec<String>,
+    /// The SVG plots written (radiosity residual, photon convergence), where the bake has
+    /// their numbers.
+    pub plots: Vec<PathBuf>,
+    /// The photon-convergence study's points, from the bake's report.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub photon_convergence: Option<Vec<ConvergencePoint>>,
+}
+
+/// One light component compared in atlas space and seen from the camera.
+#[derive(Clone, Debug, Serialize)]
+pub struct ComponentComparison {
+    /// Over every texel both maps cover (first atlas page).
+    pub all: GroupComparison,
+    pub by_mesh: BTreeMap<String, GroupComparison>,
+    pub by_material: BTreeMap<String, GroupComparison>,
+    /// The false-colour difference map in atlas space.
+    pub false_colour: PathBuf,
+    pub camera: CameraComparison,
+}
+
+/// Texels of one group: mean luminance ratio photon / radiosity (absent where radiosity has
+/// no light) and the RMS symmetric relative difference per texel.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct GroupComparison {
+    pub mean_ratio: Option<f64>,
+    pub rms_relative_difference: f64,
+    pub texels: usize,
+}
+
+/// The two maps seen from the scene's camera.
+#[derive(Clone, Debug, Serialize)]
+pub struct CameraComparison {
+    pub false_colour: PathBuf,
+    /// Σ photon / Σ radiosity luminance over the pixels both views cover.
+    pub mean_ratio: f64,
+    pub mean_relative_difference: f64,
+    pub rms_relative_difference: f64,
+    pub pixels: usize,
+}
+
 /// Compares the photon and radiosity maps in `dir`, writes `dir/compare/`, returns the summary.
-pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Value> {
+pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<CompareSummary> {
     let report = Report::read(dir)?;
     let source = report.source.clone();
     let stage = progress.stage("compare", 0);
@@ -88,29 +137,17 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
     let out = OutputDir::create(&folder).map_err(|e| Error::output(&folder, e))?;
     let file = |name: &str| (out.join(name), folder.join(name));
 
-    let mut summary = json!({ "scene": scene.name });
-    let mut table = Vec::new();
-    for c in Component::ALL {
+    let compare = |c: Component| -> Result<ComponentComparison> {
         let photon_pixels = atlas.read("photon", c)?;
         let radiosity_pixels = atlas.read("radiosity", c)?;
         let (photon, radiosity) = (first_page(&photon_pixels), first_page(&radiosity_pixels));
         let diff = output::false_colour_relative_difference(&photon, &radiosity)
             .map_err(|e| Error::input(dir, e.to_string()))?;
-        let (png, shown) = file(&format!("{}.png", c.name()));
+        let (png, false_colour) = file(&format!("{}.png", c.name()));
         output::encode_png_srgb8(&png, &diff.image).map_err(|e| Error::output(&png, e))?;
         let (by_mesh, by_material, all) = group_texels(&scene, &layout, &photon, &radiosity);
-        let groups = |m: BTreeMap<String, Accumulator>| {
-            m.into_iter()
-                .map(|(k, a)| (k, a.to_json()))
-                .collect::<serde_json::Map<_, _>>()
-        };
-        table.push((c.name(), all, by_mesh.clone()));
-        summary[c.name()] = json!({
-            "all": all.to_json(),
-            "by_mesh": groups(by_mesh),
-            "by_material": groups(by_material),
-            "false_colour": shown,
-        });
+        let groups =
+            |m: BTreeMap<String, Accumulator>| m.into_iter().map(|(k, a)| (k, a.group())).collect();
 
         let views = [
             camera_view(&scene, &atlas.lookup(photon_pixels)),
@@ -118,7 +155,7 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
         ];
         let diff = output::false_colour_relative_difference(&views[0], &views[1])
             .map_err(|e| Error::input(dir, e.to_string()))?;
-        let (png, shown) = file(&format!("camera-{}.png", c.name()));
+        let (png, camera_false_colour) = file(&format!("camera-{}.png", c.name()));
         output::encode_png_srgb8(&png, &diff.image).map_err(|e| Error::output(&png, e))?;
         // Σ photon / Σ radiosity luminance over the pixels both views cover: how much
         // brighter the photon map makes the picture.
@@ -130,46 +167,35 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
             .fold((0.0, 0.0), |(x, y), (a, b)| {
                 (x + pixel_luminance(a), y + pixel_luminance(b))
             });
-        summary[c.name()]["camera"] = json!({
-            "false_colour": shown,
-            "mean_ratio": sum_photon / sum_radiosity,
-            "mean_relative_difference": diff.stats.mean,
-            "rms_relative_difference": diff.stats.rms,
-            "pixels": diff.stats.compared_texels,
-        });
+        Ok(ComponentComparison {
+            all: all.group(),
+            by_mesh: groups(by_mesh),
+            by_material: groups(by_material),
+            false_colour,
+            camera: CameraComparison {
+                false_colour: camera_false_colour,
+                mean_ratio: sum_photon / sum_radiosity,
+                mean_relative_difference: diff.stats.mean,
+                rms_relative_difference: diff.stats.rms,
+                pixels: diff.stats.compared_texels,
+            },
+        })
+    };
+    let mut plots = Vec::new();
+    for plot in report.plots() {
+        let (path, shown) = file(&format!("{}.svg", plot.name));
+        output::write_plot(&path, &plot).map_err(|e| Error::output(&shown, e))?;
+        plots.push(shown);
     }
-    summary["outside_radiosity_model"] = json!(specular_meshes(&scene));
-    if let Some(radiosity) = &report.radiosity {
-        let values: Vec<f64> = radiosity
-            .solve
-            .residual_history
-            .iter()
-            .map(|&v| f64::from(v))
-            .collect();
-        let (plot, shown) = file("radiosity-residual.png");
-        write_log_plot(&plot, &[(&values, RESIDUAL_COLOUR)])?;
-        summary["radiosity_residual_plot"] = json!({
-            "plot": shown,
-            "plot_axes": "x: solver step (shooting step or iteration); \
-                          y: log10 of the residual (grey lines at the decades)",
-        });
-    }
-    if let Some(points) = &report.photon_convergence {
-        let gather: Vec<f64> = points.iter().map(|p| p.gather_rms).collect();
-        let density: Vec<f64> = points.iter().map(|p| p.density_rms).collect();
-        let (plot, shown) = file("photon-convergence.png");
-        write_log_plot(
-            &plot,
-            &[(&gather, GATHER_COLOUR), (&density, DENSITY_COLOUR)],
-        )?;
-        summary["photon_convergence"] = json!({
-            "points": points,
-            "plot": shown,
-            "plot_axes": "x: photons, doubling from the first point to the bake's count; \
-                          y: log10 of the RMS relative difference (grey lines at the decades); \
-                          blue: final gather, orange: density estimate",
-        });
-    }
+    let summary = CompareSummary {
+        scene: scene.name.clone(),
+        direct: compare(Component::Direct)?,
+        indirect: compare(Component::Indirect)?,
+        total: compare(Component::Total)?,
+        outside_radiosity_model: specular_meshes(&scene),
+        plots,
+        photon_convergence: report.photon_convergence.clone(),
+    };
     let (path, _) = file("summary.json");
     output::write_report(&path, &summary).map_err(|e| Error::output(&path, e))?;
     out.commit().map_err(|e| Error::output(&folder, e))?;
@@ -180,43 +206,40 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
         "{:<24} {:>10} {:>10} {:>10}",
         "photon / radiosity", "direct", "indirect", "total"
     ));
-    let names: Vec<String> = table[0].2.keys().cloned().collect();
-    for name in std::iter::once("all".to_string()).chain(names) {
-        let cell = |i: usize| {
-            let a = if name == "all" {
-                Some(table[i].1)
+    let components = [&summary.direct, &summary.indirect, &summary.total];
+    for name in std::iter::once("all").chain(summary.total.by_mesh.keys().map(String::as_str)) {
+        let cell = |c: &ComponentComparison| {
+            let group = if name == "all" {
+                Some(&c.all)
             } else {
-                table[i].2.get(&name).copied()
+                c.by_mesh.get(name)
             };
             // A ratio is shown only where radiosity has light to compare against.
-            a.filter(|a| a.radiosity > 0.0)
-                .map_or("-".into(), |a| format!("{:.3}", a.photon / a.radiosity))
+            group
+                .and_then(|g| g.mean_ratio)
+                .map_or("-".into(), |r| format!("{r:.3}"))
         };
         progress.note(&format!(
             "{:<24} {:>10} {:>10} {:>10}",
             name,
-            cell(0),
-            cell(1),
-            cell(2)
+            cell(components[0]),
+            cell(components[1]),
+            cell(components[2])
         ));
     }
-    for c in Component::ALL {
-        let camera = &summary[c.name()]["camera"];
+    for (c, comparison) in Component::ALL.iter().zip(components) {
+        let camera = &comparison.camera;
         progress.note(&format!(
             "seen from the camera, {:<8}: ratio {:.3}, mean relative difference {:+.4}, \
              RMS {:.4} over {} pixels",
             c.name(),
-            camera["mean_ratio"].as_f64().unwrap_or(f64::NAN),
-            camera["mean_relative_difference"]
-                .as_f64()
-                .unwrap_or(f64::NAN),
-            camera["rms_relative_difference"]
-                .as_f64()
-                .unwrap_or(f64::NAN),
-            camera["pixels"]
+            camera.mean_ratio,
+            camera.mean_relative_difference,
+            camera.rms_relative_difference,
+            camera.pixels
         ));
     }
-    if let Some(points) = summary["photon_convergence"]["points"].as_array() {
+    if let Some(points) = &summary.photon_convergence {
         progress.note("photon-map error at the camera's view (indirect, RMS vs radiosity):");
         progress.note(&format!(
             "{:>12} {:>12} {:>12}",
@@ -225,9 +248,7 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<serde_json::Va
         for p in points {
             progress.note(&format!(
                 "{:>12} {:>12.4} {:>12.4}",
-                p["photons"].as_u64().unwrap_or(0),
-                p["gather_rms"].as_f64().unwrap_or(f64::NAN),
-                p["density_rms"].as_f64().unwrap_or(f64::NAN)
+                p.photons, p.gather_rms, p.density_rms
             ));
         }
     }
@@ -296,77 +317,6 @@ pub(super) fn specular_meshes(scene: &Scene) -> Vec<String> {
         })
         .map(|p| p.name.clone())
         .collect()
-}
-
-/// Line colours of the plots (display-linear RGB).
-const RESIDUAL_COLOUR: [f32; 3] = [0.1, 0.2, 0.8];
-const GATHER_COLOUR: [f32; 3] = [0.1, 0.2, 0.8];
-const DENSITY_COLOUR: [f32; 3] = [0.9, 0.4, 0.0];
-
-/// A line plot, 640×360, of log10(value) against index for each series (drawn in its colour,
-/// non-positive values left out), over horizontal grid lines at the decades. The series share
-/// the y axis; the x axis spans the longest series.
-fn write_log_plot(path: &Path, series: &[(&[f64], [f32; 3])]) -> Result<()> {
-    let (w, h) = (640u32, 360u32);
-    let mut img = RgbaImage {
-        width: w,
-        height: h,
-        pixels: vec![[1.0, 1.0, 1.0, 1.0]; (w * h) as usize],
-    };
-    let logs: Vec<Vec<Option<f64>>> = series
-        .iter()
-        .map(|(values, _)| {
-            values
-                .iter()
-                .map(|&v| (v > 0.0).then(|| v.log10()))
-                .collect()
-        })
-        .collect();
-    let (lo, hi) = logs
-        .iter()
-        .flatten()
-        .flatten()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
-            (a.min(v), b.max(v))
-        });
-    let count = logs.iter().map(Vec::len).max().unwrap_or(0);
-    if count >= 2 && lo <= hi {
-        let span = (hi - lo).max(1e-9);
-        let margin = 20.0;
-        let to_px = |i: usize, v: f64| {
-            let x = margin + (w as f64 - 2.0 * margin) * i as f64 / (count - 1) as f64;
-            let y = margin + (h as f64 - 2.0 * margin) * (hi - v) / span;
-            (x, y)
-        };
-        for d in (lo.floor() as i32)..=(hi.ceil() as i32) {
-            let (_, y) = to_px(0, d as f64);
-            if (0.0..h as f64).contains(&y) {
-                for x in 0..w {
-                    img.pixels[(y as u32 * w + x) as usize] = [0.85, 0.85, 0.85, 1.0];
-                }
-            }
-        }
-        for (values, (_, [r, g, b])) in logs.iter().zip(series) {
-            for i in 1..values.len() {
-                let (Some(v0), Some(v1)) = (values[i - 1], values[i]) else {
-                    continue;
-                };
-                let ((x0, y0), (x1, y1)) = (to_px(i - 1, v0), to_px(i, v1));
-                let steps = ((x1 - x0).abs().max((y1 - y0).abs()).ceil() as usize).max(1);
-                for s in 0..=steps {
-                    let t = s as f64 / steps as f64;
-                    let (x, y) = (x0 + (x1 - x0) * t, y0 + (y1 - y0) * t);
-                    for (dx, dy) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0)] {
-                        let (px, py) = (x + dx, y + dy);
-                        if px >= 0.0 && py >= 0.0 && (px as u32) < w && (py as u32) < h {
-                            img.pixels[(py as u32 * w + px as u32) as usize] = [*r, *g, *b, 1.0];
-                        }
-                    }
-                }
-            }
-        }
-    }
-    output::encode_png_srgb8(path, &img).map_err(|e| Error::output(path, e))
 }
 
 /// The camera the comparison views use: the scene's first (or the framing camera), as a

@@ -341,13 +341,7 @@ fn bake_into(
     let probes = opts
         .probes
         .then(|| bake_probes(&inputs, &maps[0].map, progress));
-    let glb = write_outputs(
-        &inputs,
-        dir,
-        &maps,
-        probes.as_ref().map(|p| &p.0),
-        progress,
-    )?;
+    let glb = write_outputs(&inputs, dir, &maps, probes.as_ref().map(|p| &p.0), progress)?;
 
     let report = Report {
         scene: scene.name.clone(),

@@ -217,15 +217,19 @@ impl Report {
             .map_err(|e| Error::output(&dir.join("report.html"), e))
     }
 
-    /// The radiosity residual per step, and the photon-map error against photon count.
-    fn plots(&self) -> Vec<Plot> {
+    /// The radiosity residual per solver step, and the photon-map error against photon
+    /// count, where the bake has them.
+    pub fn plots(&self) -> Vec<Plot> {
         let mut plots = Vec::new();
         if let Some(r) = self.radiosity.as_ref() {
             plots.push(Plot {
-                caption: "Radiosity residual (log scale) per iteration (shot or sweep)".into(),
+                name: "radiosity-residual",
+                caption: "Radiosity residual per solver step (shooting step or sweep)".into(),
+                x_label: "solver step",
+                y_label: "residual",
                 series: vec![Series {
                     label: "residual",
-                    colour: "#1f77b4",
+                    colour: [31, 119, 180],
                     points: (0..)
                         .map(f64::from)
                         .zip(r.solve.residual_history.iter().map(|&v| f64::from(v)))
@@ -243,12 +247,16 @@ impl Report {
                     .collect(),
             };
             plots.push(Plot {
-                caption: "Photon-map indirect light against radiosity: RMS relative difference \
-                          (log scale) against log₂ photons"
+                name: "photon-convergence",
+                caption: "Photon-map indirect light against radiosity at the points the camera \
+                          sees: RMS relative difference against photon count (1/32 of the \
+                          bake's photons up to all, doubling)"
                     .into(),
+                x_label: "log2 photons",
+                y_label: "RMS relative difference",
                 series: vec![
-                    series("final gather", "#1f77b4", |p| p.gather_rms),
-                    series("density estimate", "#ff7f0e", |p| p.density_rms),
+                    series("final gather", [31, 119, 180], |p| p.gather_rms),
+                    series("density estimate", [255, 127, 14], |p| p.density_rms),
                 ],
             });
         }

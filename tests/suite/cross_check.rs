@@ -62,7 +62,7 @@ fn photon_and_radiosity_agree_per_wall() {
     // The photon-map error falls as photons are added: from 1/32 of the photons to all of
     // them the final gather's RMS difference from radiosity drops (measured 0.14 → 0.07 at
     // default quality), as does the raw density estimate's.
-    let points = summary["photon_convergence"]["points"].as_array().unwrap();
+    let points = summary["photon_convergence"].as_array().unwrap();
     let error = |i: usize, key: &str| points[i][key].as_f64().unwrap();
     let last = points.len() - 1;
     for key in ["gather_rms", "density_rms"] {
@@ -71,8 +71,12 @@ fn photon_and_radiosity_agree_per_wall() {
             "{key} does not fall with photons: {points:?}"
         );
     }
-    for plot in ["photon-convergence.png", "radiosity-residual.png"] {
-        assert!(out.join("compare").join(plot).is_file(), "{plot}");
+    for plot in ["photon-convergence.svg", "radiosity-residual.svg"] {
+        let svg = std::fs::read_to_string(out.join("compare").join(plot)).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.contains("<polyline"),
+            "{plot}"
+        );
     }
     std::fs::remove_dir_all(&out).unwrap();
 }

@@ -427,6 +427,52 @@ fn with_settings_file(mut argv: Vec<OsString>) -> Result<Vec<OsString>, String> 
 }
 
 /// Index of the subcommand in `argv`: the first argument that is neither a global flag
+
+impl BakeArgs {
+    /// The library's options for these flags.
+    fn options(&self) -> BakeOptions {
+        BakeOptions {
+            out: self.out.clone(),
+            method: self.method.into(),
+            quality: self.quality.into(),
+            photons: self.photons,
+            texels_per_unit: self.texels_per_unit,
+            max_atlas: self.max_atlas,
+            seed: self.seed,
+            indirect: self.indirect.into(),
+            patch_size: self.patch_size,
+            hemicube: self.hemicube,
+            form_factors: self.form_factors.into(),
+            solver: self.solver.into(),
+            tolerance: self.tolerance,
+            ambient: self.ambient,
+            force: self.force,
+            glb_encoding: self.glb_encoding.into(),
+            probes: self.probes,
+            max_probes: self.max_probes,
+            ..BakeOptions::new(self.scene.clone())
+        }
+    }
+}
+
+impl From<RenderArgs> for RenderOptions {
+    fn from(args: RenderArgs) -> RenderOptions {
+        RenderOptions {
+            scene: args.scene,
+            lightmaps: args.lightmaps,
+            camera: args.camera,
+            width: args.width,
+            height: args.height,
+            spp: args.spp,
+            out: args.out,
+            indirect: args.indirect.into(),
+            seed: args.seed,
+            photons: args.photons,
+            exposure_stops: args.exposure,
+        }
+    }
+}
+
 /// (`--quiet`, `-q`, `--threads N`, `--threads=N`) nor its value.
 fn subcommand_index(argv: &[OsString]) -> Option<usize> {
     let mut i = 1;
@@ -508,27 +554,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
         }
         Command::Bake(args) => {
-            let opts = BakeOptions {
-                out: args.out,
-                method: args.method.into(),
-                quality: args.quality.into(),
-                photons: args.photons,
-                texels_per_unit: args.texels_per_unit,
-                max_atlas: args.max_atlas,
-                seed: args.seed,
-                indirect: args.indirect.into(),
-                patch_size: args.patch_size,
-                hemicube: args.hemicube,
-                form_factors: args.form_factors.into(),
-                solver: args.solver.into(),
-                tolerance: args.tolerance,
-                ambient: args.ambient,
-                force: args.force,
-                glb_encoding: args.glb_encoding.into(),
-                probes: args.probes,
-                max_probes: args.max_probes,
-                ..BakeOptions::new(args.scene)
-            };
+            let opts = args.options();
             opts.validate()?;
             let mut progress = Progress::new(cli.quiet);
             let baked = pipeline::run_bake(&opts, &mut progress)?;
@@ -545,19 +571,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
         }
         Command::Render(args) => {
-            let opts = RenderOptions {
-                scene: args.scene,
-                lightmaps: args.lightmaps,
-                camera: args.camera,
-                width: args.width,
-                height: args.height,
-                spp: args.spp,
-                out: args.out,
-                indirect: args.indirect.into(),
-                seed: args.seed,
-                photons: args.photons,
-                exposure_stops: args.exposure,
-            };
+            let opts = RenderOptions::from(args);
             opts.validate()?;
             let mut progress = Progress::new(cli.quiet);
             for path in pipeline::run_render(&opts, &mut progress)? {

@@ -17,6 +17,7 @@ use obvhs::{
 };
 use rayon::prelude::*;
 
+use super::aabb::Aabb;
 use super::lanes::V3;
 use super::ray::Ray;
 use super::surface::gamma;
@@ -36,26 +37,6 @@ pub struct Hit {
     pub b1: f32,
     /// Weight of v2.
     pub b2: f32,
-}
-
-/// An axis-aligned box (scene units). Empty when `min > max` on some axis.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Aabb {
-    pub min: Vec3,
-    pub max: Vec3,
-}
-
-impl Aabb {
-    /// The empty box: `min = +∞`, `max = −∞`.
-    pub const EMPTY: Aabb = Aabb {
-        min: Vec3::INFINITY,
-        max: Vec3::NEG_INFINITY,
-    };
-
-    /// True if it holds no point.
-    pub fn is_empty(&self) -> bool {
-        self.min.cmpgt(self.max).any()
-    }
 }
 
 /// Most triangles a leaf may hold (so at most two packets of four).

@@ -9,14 +9,18 @@
 //! new ray cannot hit the surface it starts on. No fixed epsilon appears anywhere, so this
 //! holds in any scene units.
 
+mod aabb;
 mod bvh;
 pub mod lambert;
 mod lanes;
+mod normals;
 mod ray;
 mod surface;
 mod triangle;
 
-pub use bvh::{Aabb, Bvh, Hit};
+pub use aabb::Aabb;
+pub use bvh::{Bvh, Hit};
+pub use normals::vertex_normals;
 pub use ray::Ray;
 pub use surface::{gamma, SurfacePosition};
 pub use triangle::{Triangle, TriangleHit};

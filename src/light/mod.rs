@@ -7,7 +7,7 @@
 //! intensity is irradiance E in W/m² on a surface facing the light, emission is radiance in
 //! W/(m²·sr).
 
-use crate::geometry::{Ray, Triangle};
+use crate::geometry::{Aabb, Ray, Triangle};
 use crate::material::Texture;
 use crate::math::{sampling, Frame, Rgb};
 use glam::{Vec2, Vec3};
@@ -23,6 +23,23 @@ pub const MAX_SPHERICAL_SOLID_ANGLE: f32 = 6.22;
 pub struct BoundingSphere {
     pub center: Vec3,
     pub radius: f32,
+}
+
+impl BoundingSphere {
+    /// The sphere through the corners of `bounds`; the unit sphere at the origin when
+    /// `bounds` is empty.
+    pub fn around(bounds: &Aabb) -> BoundingSphere {
+        if bounds.is_empty() {
+            return BoundingSphere {
+                center: Vec3::ZERO,
+                radius: 1.0,
+            };
+        }
+        BoundingSphere {
+            center: (bounds.min + bounds.max) * 0.5,
+            radius: ((bounds.max - bounds.min).length() * 0.5).max(1e-6),
+        }
+    }
 }
 
 /// An emissive triangle.

@@ -122,7 +122,7 @@ impl SceneAtlas {
                     .map(|&v| inst.transform.transform_point3(v))
                     .collect();
                 let normals: Vec<Vec3> = if prim.normals.is_empty() {
-                    vertex_normals(&positions, &prim.indices)
+                    crate::geometry::vertex_normals(&positions, &prim.indices)
                 } else {
                     prim.normals
                         .iter()
@@ -220,21 +220,4 @@ struct WorldInstance {
     positions: Vec<Vec3>,
     normals: Vec<Vec3>,
     triangle_ids: Vec<u32>,
-}
-
-/// Area-weighted vertex normals, for primitives that have none.
-fn vertex_normals(positions: &[Vec3], triangles: &[[u32; 3]]) -> Vec<Vec3> {
-    let mut n = vec![Vec3::ZERO; positions.len()];
-    for &[a, b, c] in triangles {
-        let (pa, pb, pc) = (
-            positions[a as usize],
-            positions[b as usize],
-            positions[c as usize],
-        );
-        let face = (pb - pa).cross(pc - pa);
-        for v in [a, b, c] {
-            n[v as usize] += face;
-        }
-    }
-    n.iter().map(|v| v.normalize_or_zero()).collect()
 }

@@ -7,9 +7,11 @@
 //! `gltf` crate reads them, and guards each read; its module doc says which numbers are
 //! refused and which are clamped.
 
-use super::{validate, Aabb, Camera, Instance, Primitive, Scene};
+use super::{validate, Camera, Instance, Primitive, Scene};
 use crate::error::{Error, Result};
+use crate::geometry::Aabb;
 use crate::geometry::{Bvh, Triangle};
+use crate::light::BoundingSphere;
 use crate::light::{AreaLight, Light};
 use crate::material::{AlphaMode, Material, Texture};
 use crate::math::{sampling, Rgb};
@@ -402,7 +404,7 @@ impl Loader<'_> {
             triangle_instance,
             materials,
             textures: self.textures,
-            area_lights: Scene::build_area_sampler(&lights, bounds.bounding_sphere()),
+            area_lights: Scene::build_area_sampler(&lights, BoundingSphere::around(&bounds)),
             lights,
             cameras,
             bounds,

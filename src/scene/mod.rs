@@ -20,7 +20,7 @@ pub use direct::{AreaLightSampler, DirectSampling};
 pub use load::{load, srgb_to_linear, LoadStats};
 pub use summary::{LightSummary, MaterialKinds, SceneSummary};
 
-use crate::geometry::{Bvh, Hit, Ray, SurfacePosition, Triangle};
+use crate::geometry::{Aabb, Bvh, Hit, Ray, SurfacePosition, Triangle};
 use crate::light::{BoundingSphere, Light};
 use crate::material::{Material, SurfaceMaterial, Texture};
 use crate::math::Rgb;
@@ -86,42 +86,6 @@ pub struct Camera {
     pub aspect: Option<f32>,
 }
 
-/// Axis-aligned bounds in metres.
-#[derive(Clone, Copy, Debug)]
-pub struct Aabb {
-    pub min: Vec3,
-    pub max: Vec3,
-}
-
-impl Aabb {
-    pub const EMPTY: Aabb = Aabb {
-        min: Vec3::splat(f32::INFINITY),
-        max: Vec3::splat(f32::NEG_INFINITY),
-    };
-
-    pub fn grow(&mut self, p: Vec3) {
-        self.min = self.min.min(p);
-        self.max = self.max.max(p);
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.min.x > self.max.x
-    }
-
-    pub fn bounding_sphere(&self) -> BoundingSphere {
-        if self.is_empty() {
-            return BoundingSphere {
-                center: Vec3::ZERO,
-                radius: 1.0,
-            };
-        }
-        BoundingSphere {
-            center: (self.min + self.max) * 0.5,
-            radius: ((self.max - self.min).length() * 0.5).max(1e-6),
-        }
-    }
-}
-
 /// What a ray hit, shaded: position, normals, texture coordinate, material.
 #[derive(Clone, Copy, Debug)]
 pub struct SurfaceHit {
@@ -168,7 +132,7 @@ pub struct Scene {
 
 impl Scene {
     pub fn bounding_sphere(&self) -> BoundingSphere {
-        self.bounds.bounding_sphere()
+        BoundingSphere::around(&self.bounds)
     }
 
     /// Source vertex indices of triangle `id` in world winding order (matching

@@ -426,8 +426,6 @@ fn with_settings_file(mut argv: Vec<OsString>) -> Result<Vec<OsString>, String> 
     Ok(argv)
 }
 
-/// Index of the subcommand in `argv`: the first argument that is neither a global flag
-
 impl BakeArgs {
     /// The library's options for these flags.
     fn options(&self) -> BakeOptions {
@@ -473,6 +471,7 @@ impl From<RenderArgs> for RenderOptions {
     }
 }
 
+/// Index of the subcommand in `argv`: the first argument that is neither a global flag
 /// (`--quiet`, `-q`, `--threads N`, `--threads=N`) nor its value.
 fn subcommand_index(argv: &[OsString]) -> Option<usize> {
     let mut i = 1;

@@ -1,5 +1,6 @@
 //! Reading a source glTF (.gltf with external or data-URI buffers, or .glb) as JSON plus the
-//! bytes of its buffers, and fetching the bytes behind a URI.
+//! bytes of its buffers, and fetching the bytes behind a URI: the `gltf` crate reads them, as
+//! it does for the scene loader.
 
 use std::borrow::Cow;
 use std::path::{Path, PathBuf};
@@ -23,20 +24,17 @@ impl SourceGltf {
     /// crate's validation, and loads every buffer: the GLB binary chunk, data URIs, and files
     /// relative to `path`'s folder.
     pub fn load(path: &Path) -> Result<Self, OutputError> {
-        let bytes = std::fs::read(path).map_err(|source| OutputError::Io {
-            path: path.to_owned(),
-            source,
-        })?;
+        let bytes = std::fs::read(path).map_err(|source| OutputError::io(path, source))?;
         let gltf_error = |source| OutputError::Gltf {
             path: path.to_owned(),
             source,
         };
-        gltf::Gltf::from_slice(&bytes).map_err(gltf_error)?;
-        let (json_bytes, mut bin) = if bytes.starts_with(b"glTF") {
-            let glb = gltf::Glb::from_slice(&bytes).map_err(gltf_error)?;
-            (glb.json.into_owned(), glb.bin.map(Cow::into_owned))
+        let gltf::Gltf { document, mut blob } =
+            gltf::Gltf::from_slice(&bytes).map_err(gltf_error)?;
+        let json_bytes = if bytes.starts_with(b"glTF") {
+            gltf::Glb::from_slice(&bytes).map_err(gltf_error)?.json
         } else {
-            (bytes, None)
+            Cow::Borrowed(&bytes[..])
         };
         let json: Value =
             serde_json::from_slice(&json_bytes).map_err(|source| OutputError::Json {
@@ -48,59 +46,45 @@ impl SourceGltf {
             json,
             buffers: Vec::new(),
         };
-        let buffers = source
-            .json
-            .get("buffers")
-            .and_then(Value::as_array)
-            .cloned()
-            .unwrap_or_default();
-        for (i, buffer) in buffers.iter().enumerate() {
-            let data = match buffer.get("uri").and_then(Value::as_str) {
-                Some(uri) => source.fetch_uri(uri)?.0,
-                None => bin.take().ok_or_else(|| {
-                    source.invalid(format!(
-                        "buffer {i} has no uri and there is no GLB binary chunk"
-                    ))
-                })?,
-            };
-            let byte_length = buffer
-                .get("byteLength")
-                .and_then(Value::as_u64)
-                .unwrap_or(0) as usize;
-            if data.len() < byte_length {
+        for buffer in document.buffers() {
+            let data = gltf::buffer::Data::from_source_and_blob(
+                buffer.source(),
+                Some(source.folder()),
+                &mut blob,
+            )
+            .map_err(gltf_error)?;
+            if data.len() < buffer.length() {
                 return Err(source.invalid(format!(
-                    "buffer {i} has {} bytes, byteLength says {byte_length}",
-                    data.len()
+                    "buffer {} has {} bytes, byteLength says {}",
+                    buffer.index(),
+                    data.len(),
+                    buffer.length()
                 )));
             }
-            source.buffers.push(data);
+            source.buffers.push(data.0);
         }
         Ok(source)
     }
 
-    /// The bytes behind `uri` and the MIME type a data URI declares: a `data:` URI (base64 or
-    /// percent-encoded), or a percent-encoded path relative to the source's folder.
-    pub fn fetch_uri(&self, uri: &str) -> Result<(Vec<u8>, Option<String>), OutputError> {
-        if let Some(rest) = uri.strip_prefix("data:") {
-            let (header, data) = rest
-                .split_once(',')
-                .ok_or_else(|| self.invalid("a data URI has no ','".to_owned()))?;
-            let (mime, bytes) = match header.strip_suffix(";base64") {
-                Some(mime) => (
-                    mime,
-                    base64::decode(data)
-                        .map_err(|e| self.invalid(format!("a data URI has invalid base64: {e}")))?,
-                ),
-                None => (header, percent_decode(data)),
-            };
-            let mime = mime.split(';').next().unwrap_or_default();
-            return Ok((bytes, (!mime.is_empty()).then(|| mime.to_owned())));
-        }
-        let relative = String::from_utf8_lossy(&percent_decode(uri)).into_owned();
-        let file = self.path.parent().unwrap_or(Path::new("")).join(relative);
-        let bytes =
-            std::fs::read(&file).map_err(|source| OutputError::Io { path: file, source })?;
-        Ok((bytes, None))
+    /// The folder relative URIs are resolved against.
+    fn folder(&self) -> &Path {
+        self.path.parent().unwrap_or(Path::new(""))
+    }
+
+    /// The bytes behind `uri` (a `data:` URI, or a percent-encoded path relative to the
+    /// source's folder), read as the `gltf` crate reads buffers: zero-padded to a multiple of
+    /// 4 bytes, which image decoders ignore.
+    pub fn fetch_uri(&self, uri: &str) -> Result<Vec<u8>, OutputError> {
+        gltf::buffer::Data::from_source_and_blob(
+            gltf::buffer::Source::Uri(uri),
+            Some(self.folder()),
+            &mut None,
+        )
+        .map(|data| data.0)
+        .map_err(|source| OutputError::Gltf {
+            path: self.path.clone(),
+            source,
+        })
     }
 
     /// An [`OutputError::InvalidGltf`] about this source.
@@ -129,29 +113,4 @@ pub(super) fn array<'a>(value: &'a Value, key: &str) -> &'a [Value] {
 /// `value[key]` as an index, `None` when absent or not a non-negative integer.
 pub(super) fn index(value: &Value, key: &str) -> Option<usize> {
     value.get(key).and_then(Value::as_u64).map(|i| i as usize)
-}
-
-/// Decodes `%XX` escapes (RFC 3986); malformed escapes are kept as they are.
-fn percent_decode(text: &str) -> Vec<u8> {
-    let raw = text.as_bytes();
-    let mut bytes = Vec::with_capacity(raw.len());
-    let mut i = 0;
-    while i < raw.len() {
-        let escaped = (raw[i] == b'%')
-            .then(|| raw.get(i + 1..i + 3))
-            .flatten()
-            .and_then(|hex| std::str::from_utf8(hex).ok())
-            .and_then(|hex| u8::from_str_radix(hex, 16).ok());
-        match escaped {
-            Some(byte) => {
-                bytes.push(byte);
-                i += 3;
-            }
-            None => {
-                bytes.push(raw[i]);
-                i += 1;
-            }
-        }
-    }
-    bytes
 }

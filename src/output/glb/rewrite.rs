@@ -144,13 +144,15 @@ impl<'a> Rewrite<'a> {
         let mut images = images.to_vec();
         for (i, image) in images.iter_mut().enumerate() {
             if let Some(uri) = image.get("uri").and_then(Value::as_str) {
-                let (bytes, uri_mime) = self.source.fetch_uri(uri)?;
+                let bytes = self.source.fetch_uri(uri)?;
                 let mime = image
                     .get("mimeType")
                     .and_then(Value::as_str)
                     .map(str::to_owned)
-                    .or(uri_mime)
-                    .or_else(|| sniff_mime(&bytes).map(str::to_owned))
+                    .or_else(|| {
+                        let format = image::guess_format(&bytes).ok()?;
+                        Some(format.to_mime_type().to_owned())
+                    })
                     .ok_or_else(|| {
                         self.source
                             .invalid(format!("image {i}: unknown image format"))
@@ -274,19 +276,4 @@ pub(super) fn push(json: &mut Value, key: &str, item: Value) -> usize {
     let list = list.as_array_mut().expect("root arrays are arrays");
     list.push(item);
     list.len() - 1
-}
-
-/// The MIME type of an image from its first bytes: PNG, JPEG, WebP or KTX2.
-fn sniff_mime(bytes: &[u8]) -> Option<&'static str> {
-    if bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
-        Some("image/png")
-    } else if bytes.starts_with(&[0xFF, 0xD8, 0xFF]) {
-        Some("image/jpeg")
-    } else if bytes.len() >= 12 && bytes.starts_with(b"RIFF") && &bytes[8..12] == b"WEBP" {
-        Some("image/webp")
-    } else if bytes.starts_with(b"\xABKTX 20\xBB\r\n\x1a\n") {
-        Some("image/ktx2")
-    } else {
-        None
-    }
 }

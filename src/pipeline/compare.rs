@@ -22,9 +22,9 @@ use crate::math::rng::Domain;
 use crate::math::{Rgb, Rng};
 use crate::output::{self, OutputDir, RgbaImage};
 use crate::photon::{trace_photons, PhotonMaps, PhotonSettings};
-use crate::render::{select_camera, PinholeCamera};
+use crate::render::{diffuse_view_hit, lightmap_view, view_camera};
 use crate::scene::DirectSampling;
-use crate::scene::{Scene, SurfaceHit};
+use crate::scene::Scene;
 use glam::Vec2;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -150,8 +150,8 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<CompareSummary
             |m: BTreeMap<String, Accumulator>| m.into_iter().map(|(k, a)| (k, a.group())).collect();
 
         let views = [
-            camera_view(&scene, &atlas.lookup(photon_pixels)),
-            camera_view(&scene, &atlas.lookup(radiosity_pixels)),
+            lightmap_view(&scene, &atlas.lookup(photon_pixels), VIEW_WIDTH),
+            lightmap_view(&scene, &atlas.lookup(radiosity_pixels), VIEW_WIDTH),
         ];
         let diff = output::false_colour_relative_difference(&views[0], &views[1])
             .map_err(|e| Error::input(dir, e.to_string()))?;
@@ -319,61 +319,6 @@ pub(super) fn specular_meshes(scene: &Scene) -> Vec<String> {
         .collect()
 }
 
-/// The camera the comparison views use: the scene's first (or the framing camera), as a
-/// pinhole `width` pixels wide with the camera's aspect ratio.
-fn view_camera(scene: &Scene, width: u32) -> PinholeCamera {
-    let camera = select_camera(scene, 0).unwrap_or_else(|_| crate::render::framing_camera(scene));
-    let aspect = camera.aspect.unwrap_or(1.0).max(1e-3);
-    let height = ((width as f32 / aspect).round() as u32).max(1);
-    PinholeCamera::new(&camera, width, height)
-}
-
-/// What the camera ray through `film` sees first, if it is the front face of a purely diffuse
-/// surface: where light maps of both methods mean the same thing. Mirrors and glass are
-/// outside radiosity's model; back faces carry no light map.
-fn diffuse_view_hit(scene: &Scene, camera: &PinholeCamera, film: Vec2) -> Option<SurfaceHit> {
-    let ray = camera.ray(film);
-    let hit = scene.intersect(&ray, f32::INFINITY)?;
-    let diffuse_only = scene.surface_material(&hit).diffuse_weight() == 1.0;
-    (ray.dir.dot(hit.geometric_normal) < 0.0 && diffuse_only).then_some(hit)
-}
-
-/// Width of the camera views in pixels; the height follows the camera's aspect ratio.
-const VIEW_WIDTH: u32 = 512;
-/// Camera rays per pixel of a view, on a 2×2 grid.
-const VIEW_RAYS: u32 = 4;
-
-/// The scene from its camera ([`view_camera`]) with `map`'s irradiance on every diffuse,
-/// light-mapped front face, for a false-colour comparison of two maps in the image the user
-/// sees. A pixel is uncovered (alpha 0, left out of the comparison) unless all its rays see
-/// such a surface ([`diffuse_view_hit`]).
-fn camera_view(scene: &Scene, map: &LightmapLookup) -> RgbaImage {
-    let camera = view_camera(scene, VIEW_WIDTH);
-    let (w, h) = (camera.width(), camera.height());
-    let pixels = (0..w * h)
-        .into_par_iter()
-        .map(|i| {
-            let corner = Vec2::new((i % w) as f32, (i / w) as f32);
-            let mut sum = Rgb::BLACK;
-            for k in 0..VIEW_RAYS {
-                let offset = Vec2::new((k % 2) as f32 + 0.5, (k / 2) as f32 + 0.5) * 0.5;
-                let hit = diffuse_view_hit(scene, &camera, corner + offset);
-                match hit.and_then(|hit| map.irradiance(hit.triangle, hit.b1, hit.b2)) {
-                    Some(e) => sum += e,
-                    None => return [0.0; 4],
-                }
-            }
-            let e = sum / VIEW_RAYS as f32;
-            [e.r, e.g, e.b, 1.0]
-        })
-        .collect();
-    RgbaImage {
-        width: w,
-        height: h,
-        pixels,
-    }
-}
-
 /// One photon count of the convergence study: RMS symmetric relative difference (as in the
 /// rest of the comparison) of the photon estimates of indirect irradiance from the radiosity
 /// solution's, over the study's points.
@@ -386,6 +331,8 @@ pub struct ConvergencePoint {
     pub density_rms: f64,
 }
 
+/// Width of the camera views in pixels; the height follows the camera's aspect ratio.
+const VIEW_WIDTH: u32 = 512;
 /// Width of the grid of camera rays that picks the study's points.
 const STUDY_WIDTH: u32 = 24;
 /// Photon counts of the study: the bake's count divided by 2^k for k = STUDY_HALVINGS..=0.

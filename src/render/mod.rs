@@ -38,9 +38,11 @@
 
 mod camera;
 mod integrator;
+mod lightmap_view;
 
 pub use camera::{framing_camera, PinholeCamera};
 pub use integrator::Integrator;
+pub use lightmap_view::{diffuse_view_hit, lightmap_view, view_camera};
 
 use crate::error::{Error, Result};
 use crate::math::rng::Domain;

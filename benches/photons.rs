@@ -6,7 +6,7 @@ use glam::Vec3;
 use kiln::math::rng::Domain;
 use kiln::math::{sampling, Rgb, Rng};
 use kiln::photon::{trace_photons, PhotonMap, PhotonPaths, PhotonSettings};
-use kiln::scene::fixtures::cornell_box;
+use kiln_fixtures::cornell_box;
 use std::hint::black_box;
 use std::time::Duration;
 

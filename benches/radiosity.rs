@@ -7,7 +7,7 @@ use kiln::math::Rgb;
 use kiln::radiosity::{
     solve, FormFactors, HemicubeFormFactors, PatchSet, RadiositySettings, RadiosityStats, Solver,
 };
-use kiln::scene::fixtures::cornell_box;
+use kiln_fixtures::cornell_box;
 use rayon::prelude::*;
 use std::time::Duration;
 

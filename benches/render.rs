@@ -4,7 +4,7 @@
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use kiln::math::Rgb;
 use kiln::render::{render, IndirectMode, RenderSettings};
-use kiln::scene::fixtures::cornell_box;
+use kiln_fixtures::cornell_box;
 
 fn cornell(c: &mut Criterion) {
     let scene = cornell_box(2.0, Rgb::new(17.0, 12.0, 4.0))

@@ -101,7 +101,7 @@ impl Solver {
 pub struct RadiositySettings {
     /// Target patch edge length in metres: a triangle's edges are cut into
     /// ceil(longest edge / patch_size) parts. Default 0.05 (about 3 600 patches in the
-    /// 0.55 m Cornell box of [`crate::scene::fixtures::cornell_box`]).
+    /// 0.55 m Cornell box).
     pub patch_size: f32,
     /// Cells along the hemicube's top face (even). Default 128.
     pub hemicube_resolution: usize,

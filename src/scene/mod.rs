@@ -7,11 +7,8 @@
 //! BVH, the photon maps and the light-map texels. Triangle winding is normalised so that
 //! `Triangle::normal()` is always the front face (glTF: counter-clockwise), also under mirrored
 //! (negative-determinant) transforms.
-//!
-//! [`fixtures`] builds test scenes in code and loads them through this same path.
 
 mod direct;
-pub mod fixtures;
 mod load;
 mod summary;
 mod validate;

@@ -8,7 +8,7 @@ use kiln::error::Error;
 use kiln::math::Rgb;
 use kiln::photon::{Kernel, CAUSTIC_K};
 use kiln::pipeline::{run_bake, Progress, Quality};
-use kiln::scene::fixtures::{Cuboid, Facing, LightDesc, MaterialDesc, Parallelogram, SceneBuilder};
+use kiln_fixtures::{Cuboid, Facing, LightDesc, MaterialDesc, Parallelogram, SceneBuilder};
 use std::f64::consts::PI;
 use std::path::Path;
 

@@ -11,6 +11,7 @@ mod bvh;
 mod caustic;
 mod cli_errors;
 mod cross_check;
+mod fixtures;
 mod interrupt;
 mod lambert;
 mod light;

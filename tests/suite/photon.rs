@@ -17,10 +17,10 @@ use kiln::photon::{
     trace_photons, EstimateSettings, Kernel, Photon, PhotonMap, PhotonMaps, PhotonPaths,
     PhotonSettings, DIRECT,
 };
-use kiln::scene::fixtures::{
+use kiln::scene::Scene;
+use kiln_fixtures::{
     cornell_box, Cuboid, Facing, LightDesc, MaterialDesc, Parallelogram, SceneBuilder,
 };
-use kiln::scene::Scene;
 use std::f32::consts::PI;
 
 fn trace(scene: &Scene, photons: u64, seed: u64) -> PhotonMaps {

@@ -8,7 +8,7 @@ use kiln::math::Rgb;
 use kiln::pipeline::{run_bake, BakeOptions, Method, Progress, Quality};
 use kiln::probe::sh::{sh_basis, SH_COEFFICIENTS};
 use kiln::probe::{place, ProbeSettings, ShRadiance};
-use kiln::scene::fixtures::{Cuboid, Facing, LightDesc, MaterialDesc, Parallelogram, SceneBuilder};
+use kiln_fixtures::{Cuboid, Facing, LightDesc, MaterialDesc, Parallelogram, SceneBuilder};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 

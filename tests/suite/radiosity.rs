@@ -9,10 +9,10 @@ use kiln::radiosity::{
     solve, FormFactorMethod, FormFactors, HemicubeFormFactors, PatchSet, RadiositySettings,
     RadiositySolution, RayCastFormFactors, Solver,
 };
-use kiln::scene::fixtures::{
+use kiln::scene::Scene;
+use kiln_fixtures::{
     cornell_box, Cuboid, Facing, LightDesc, MaterialDesc, Parallelogram, SceneBuilder,
 };
-use kiln::scene::Scene;
 use rayon::prelude::*;
 use std::f64::consts::PI;
 

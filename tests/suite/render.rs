@@ -14,8 +14,8 @@ use kiln::render::{
     framing_camera, render, IndirectIrradiance, IndirectMode, Integrator, PinholeCamera,
     RenderSettings, RenderedImage,
 };
-use kiln::scene::fixtures::{Cuboid, Facing, LightDesc, MaterialDesc, Parallelogram, SceneBuilder};
 use kiln::scene::{Camera, Scene, SurfaceHit};
+use kiln_fixtures::{Cuboid, Facing, LightDesc, MaterialDesc, Parallelogram, SceneBuilder};
 use std::f32::consts::PI;
 
 /// A light map holding the same indirect irradiance everywhere.
@@ -54,7 +54,7 @@ fn settings(indirect: IndirectMode, size: u32, spp: u32) -> RenderSettings {
 
 /// The Cornell box fixture (2 m, with its camera), loaded.
 fn cornell_box() -> Scene {
-    kiln::scene::fixtures::cornell_box(2.0, Rgb::new(17.0, 12.0, 4.0))
+    kiln_fixtures::cornell_box(2.0, Rgb::new(17.0, 12.0, 4.0))
         .load("cornell-box")
         .expect("fixture loads")
 }

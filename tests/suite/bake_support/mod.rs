@@ -6,8 +6,8 @@
 use kiln::lightmap::{AtlasSettings, TexelLayout, TexelSample};
 use kiln::output::{read_exr, RgbaImage};
 use kiln::pipeline::{run_bake, unwrap, BakeOptions, Progress, Quality};
-use kiln::scene::fixtures::SceneBuilder;
 use kiln::scene::Scene;
+use kiln_fixtures::SceneBuilder;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 

@@ -11,32 +11,11 @@
 use std::path::Path;
 
 use glam::{Quat, Vec2, Vec3};
+use kiln_fixtures::SplitMix64;
 
 use crate::gltf_doc::{Camera, Document, Light, Material, Node, Primitive};
 use crate::mesh::{look_rotation, MeshData};
 use crate::Summary;
-
-/// SplitMix64: a tiny deterministic generator for the layout.
-struct Rng(u64);
-
-impl Rng {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f32 {
-        (self.next_u64() >> 40) as f32 / (1u64 << 24) as f32
-    }
-
-    fn pick<T: Copy>(&mut self, items: &[T]) -> T {
-        items[(self.next_u64() % items.len() as u64) as usize]
-    }
-}
 
 /// Half the terrain's side, metres.
 const TERRAIN_HALF: f32 = 1200.0;
@@ -372,7 +351,7 @@ pub fn city(dir: &Path) -> std::io::Result<Summary> {
         })
         .collect();
 
-    let mut rng = Rng(0x6B69_6C6E_0C17_7001);
+    let mut rng = SplitMix64::new(0x6B69_6C6E_0C17_7001);
     let mut instances = Vec::new();
     for row in 0..LOTS {
         for col in 0..LOTS {
@@ -381,7 +360,7 @@ pub fn city(dir: &Path) -> std::io::Result<Summary> {
                 0.0,
                 (row as f32 - (LOTS as f32 - 1.0) * 0.5) * LOT_SIZE,
             );
-            let roll = rng.unit();
+            let roll = rng.next_f32();
             let kind = match roll {
                 r if r < 0.25 => 0,
                 r if r < 0.5 => 1,
@@ -389,16 +368,16 @@ pub fn city(dir: &Path) -> std::io::Result<Summary> {
                 _ => 3,
             };
             // Lot (0, 0) is always mirrored so every build has one; others at 10 %.
-            let mirrored = (row == 0 && col == 0) || rng.unit() < 0.1;
+            let mirrored = (row == 0 && col == 0) || rng.next_f32() < 0.1;
             let spots: Vec<(Vec3, f32)> = if kind == 3 {
                 [(-18.0, -18.0), (18.0, -18.0), (18.0, 18.0), (-18.0, 18.0)]
                     .into_iter()
-                    .map(|(dx, dz)| (centre + Vec3::new(dx, 0.0, dz), rng.unit() * 360.0))
+                    .map(|(dx, dz)| (centre + Vec3::new(dx, 0.0, dz), rng.next_f32() * 360.0))
                     .collect()
             } else {
                 let quarter = rng.pick(&[0.0, 1.0, 2.0, 3.0]) * 90.0;
-                let jitter = if rng.unit() < 0.3 {
-                    (rng.unit() - 0.5) * 16.0
+                let jitter = if rng.next_f32() < 0.3 {
+                    (rng.next_f32() - 0.5) * 16.0
                 } else {
                     0.0
                 };

@@ -1,9 +1,10 @@
 //! BVH queries against brute force, and rays spawned from surfaces against their own
 //! triangles, on random soups, closed boxes and contact geometry at several scales.
 
-use crate::geometry_support::{bounce_rays, cuboid, interior, quad, Rng};
+use crate::geometry_support::{bounce_rays, cuboid, interior, quad};
 use glam::{Vec2, Vec3};
 use kiln::geometry::{Bvh, Hit, Ray, Triangle};
+use kiln_fixtures::SplitMix64;
 use proptest::prelude::*;
 
 /// Closest hit by testing every triangle: the oracle for the BVH.
@@ -52,7 +53,7 @@ fn check_against_brute(bvh: &Bvh, tris: &[Triangle], ray: &Ray, t_max: f32) {
 /// A soup of `count` random triangles of size about `size` in a cube of side `extent`
 /// centred at `centre`, with degenerate ones mixed in: repeated vertices, exactly collinear
 /// vertices, and zero-area slivers.
-fn soup(rng: &mut Rng, count: usize, extent: f32, size: f32, centre: Vec3) -> Vec<Triangle> {
+fn soup(rng: &mut SplitMix64, count: usize, extent: f32, size: f32, centre: Vec3) -> Vec<Triangle> {
     let half = Vec3::splat(extent * 0.5);
     (0..count)
         .map(|_| {
@@ -90,10 +91,10 @@ fn well_shaped(tri: &Triangle) -> bool {
 }
 
 /// A random ray from somewhere in or around the soup, and a t_max (sometimes infinite).
-fn random_query(rng: &mut Rng, extent: f32, centre: Vec3) -> (Ray, f32) {
+fn random_query(rng: &mut SplitMix64, extent: f32, centre: Vec3) -> (Ray, f32) {
     let half = Vec3::splat(extent * 0.75);
     let ray = Ray::new(centre + rng.in_box(-half, half), rng.unit_vector());
-    let t_max = if rng.f32() < 0.5 {
+    let t_max = if rng.next_f32() < 0.5 {
         f32::INFINITY
     } else {
         rng.range(0.0, extent)
@@ -145,7 +146,7 @@ fn single_triangle_hit_has_distance_and_barycentrics() {
 fn random_soups_match_brute_force() {
     for (seed, &count) in [0usize, 1, 2, 3, 7, 40, 300, 3000].iter().enumerate() {
         for scale in [1e-3f32, 1.0, 1e3] {
-            let mut rng = Rng::new(seed as u64 * 31 + 7);
+            let mut rng = SplitMix64::new(seed as u64 * 31 + 7);
             let extent = 10.0 * scale;
             let centre = Vec3::new(3.0, -2.0, 1.0) * scale;
             let size = extent / (count.max(1) as f32).cbrt();
@@ -174,7 +175,7 @@ fn interior_bounce_rays_match_brute_force() {
 
 #[test]
 fn hits_lie_on_the_ray_and_the_triangle() {
-    let mut rng = Rng::new(5);
+    let mut rng = SplitMix64::new(5);
     let tris = soup(&mut rng, 500, 10.0, 2.0, Vec3::ZERO);
     let bvh = Bvh::build(&tris);
     let mut hits = 0;
@@ -222,7 +223,7 @@ fn degenerate_triangles_are_never_hit() {
     ];
     let bvh = Bvh::build(&degenerate);
     assert_eq!(bvh.triangle_count(), 4);
-    let mut rng = Rng::new(11);
+    let mut rng = SplitMix64::new(11);
     for _ in 0..2000 {
         let target = rng.in_box(Vec3::splat(-0.1), Vec3::splat(2.1));
         let origin = target + rng.unit_vector() * 3.0;
@@ -251,7 +252,7 @@ fn many_coincident_triangles_build_and_hit() {
 /// Rays leaving random points of random triangles (both sides, cosine and grazing
 /// directions) must never hit the triangle they leave.
 fn assert_no_self_hits(scale: f32, offset: Vec3, seed: u64) {
-    let mut rng = Rng::new(seed);
+    let mut rng = SplitMix64::new(seed);
     let extent = 10.0 * scale;
     let tris = soup(&mut rng, 2000, extent, extent * 0.2, offset);
     let bvh = Bvh::build(&tris);
@@ -262,9 +263,9 @@ fn assert_no_self_hits(scale: f32, offset: Vec3, seed: u64) {
             continue;
         }
         for _ in 0..20 {
-            let (b1, b2) = kiln::math::sampling::uniform_triangle(rng.vec2());
-            let side = if rng.f32() < 0.5 { n } else { -n };
-            let w = if rng.f32() < 0.2 {
+            let (b1, b2) = kiln::math::sampling::uniform_triangle(rng.next_vec2());
+            let side = if rng.next_f32() < 0.5 { n } else { -n };
+            let w = if rng.next_f32() < 0.2 {
                 // Grazing: almost in the plane.
                 let (t, _) = side.any_orthonormal_pair();
                 (t + side * 1e-4).normalize()
@@ -295,7 +296,7 @@ fn spawned_rays_never_rehit_their_triangle() {
 #[test]
 fn shadow_segments_between_surfaces_are_clear() {
     for scale in [1e-3f32, 1.0, 1e3] {
-        let mut rng = Rng::new(9);
+        let mut rng = SplitMix64::new(9);
         let a = Triangle {
             v0: Vec3::new(0.0, 0.0, 0.0) * scale,
             v1: Vec3::new(1.0, 0.0, 0.0) * scale,
@@ -308,8 +309,8 @@ fn shadow_segments_between_surfaces_are_clear() {
         };
         let bvh = Bvh::build(&[a, b]);
         for _ in 0..20_000 {
-            let (a1, a2) = kiln::math::sampling::uniform_triangle(rng.vec2());
-            let (c1, c2) = kiln::math::sampling::uniform_triangle(rng.vec2());
+            let (a1, a2) = kiln::math::sampling::uniform_triangle(rng.next_vec2());
+            let (c1, c2) = kiln::math::sampling::uniform_triangle(rng.next_vec2());
             let pa = a.surface_point(a1, a2);
             let pb = b.surface_point(c1, c2);
             let (ray, t_max) = pa.spawn_segment(a.normal(), pb.p, pb.error, b.normal());
@@ -340,7 +341,7 @@ fn rays_at_corners_and_edges_of_a_closed_box_hit() {
     for scale in [1e-3f32, 1.0, 1e3] {
         let tris = closed_box(scale);
         let bvh = Bvh::build(&tris);
-        let mut rng = Rng::new(21);
+        let mut rng = SplitMix64::new(21);
         let mut targets = Vec::new();
         for i in 0..8 {
             targets.push(Vec3::new(
@@ -350,7 +351,7 @@ fn rays_at_corners_and_edges_of_a_closed_box_hit() {
             ));
         }
         for _ in 0..2000 {
-            let s = rng.f32();
+            let s = rng.next_f32();
             let (a, b) = (rng.below(2) as f32, rng.below(2) as f32);
             targets
                 .push([Vec3::new(s, a, b), Vec3::new(a, s, b), Vec3::new(a, b, s)][rng.below(3)]);
@@ -397,7 +398,7 @@ fn rays_from_right_angle_junctions_hit_the_adjacent_wall() {
         );
         let bvh = Bvh::build(&tris);
         let floor = tris[0];
-        let mut rng = Rng::new(33);
+        let mut rng = SplitMix64::new(33);
         for gap in [1e-2f32, 1e-4, 1e-6] {
             for _ in 0..500 {
                 // A floor point `gap` (relative to the scene) from the wall.
@@ -450,9 +451,9 @@ fn bounds_cover_hittable_triangles() {
 
 #[test]
 fn uniform_samples_stay_in_the_triangle() {
-    let mut rng = Rng::new(3);
+    let mut rng = SplitMix64::new(3);
     for _ in 0..10_000 {
-        let (b1, b2) = kiln::math::sampling::uniform_triangle(rng.vec2());
+        let (b1, b2) = kiln::math::sampling::uniform_triangle(rng.next_vec2());
         assert!(b1 >= 0.0 && b2 >= 0.0 && b1 + b2 <= 1.0);
     }
     let (b1, b2) = kiln::math::sampling::uniform_triangle(Vec2::new(0.999_999, 0.0));

@@ -1,73 +1,11 @@
-//! Shared by the geometry tests and the ray benchmark: a small deterministic random number
-//! generator, sampling helpers and scene generators (Cornell box, a furnished interior, a
-//! large terrain).
+//! Shared by the geometry tests and the ray benchmark: scene generators (Cornell box, a
+//! furnished interior, a large terrain) and camera and bounce rays, drawn with the fixtures'
+//! SplitMix64.
 #![allow(dead_code)] // each test or bench target uses its own part of this module
 
-use glam::{Vec2, Vec3};
+use glam::Vec3;
 use kiln::geometry::{Ray, Triangle};
-
-/// SplitMix64: a tiny, fast, deterministic generator (Steele, Lea and Flood 2014).
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Rng {
-        Rng(seed ^ 0x9E37_79B9_7F4A_7C15)
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    pub fn f32(&mut self) -> f32 {
-        (self.next_u64() >> 40) as f32 * (1.0 / (1u64 << 24) as f32)
-    }
-
-    /// Uniform in [lo, hi).
-    pub fn range(&mut self, lo: f32, hi: f32) -> f32 {
-        lo + (hi - lo) * self.f32()
-    }
-
-    /// Uniform in [0, n).
-    pub fn below(&mut self, n: usize) -> usize {
-        (self.next_u64() % n as u64) as usize
-    }
-
-    pub fn vec2(&mut self) -> Vec2 {
-        Vec2::new(self.f32(), self.f32())
-    }
-
-    /// Uniform in the box [lo, hi).
-    pub fn in_box(&mut self, lo: Vec3, hi: Vec3) -> Vec3 {
-        Vec3::new(
-            self.range(lo.x, hi.x),
-            self.range(lo.y, hi.y),
-            self.range(lo.z, hi.z),
-        )
-    }
-
-    /// Uniform on the unit sphere.
-    pub fn unit_vector(&mut self) -> Vec3 {
-        let z = self.range(-1.0, 1.0);
-        let phi = self.range(0.0, std::f32::consts::TAU);
-        let r = (1.0 - z * z).max(0.0).sqrt();
-        Vec3::new(r * phi.cos(), r * phi.sin(), z)
-    }
-
-    /// Cosine-distributed unit direction about unit normal `n`.
-    pub fn cosine_about(&mut self, n: Vec3) -> Vec3 {
-        let u = self.vec2();
-        let r = u.x.sqrt();
-        let phi = std::f32::consts::TAU * u.y;
-        let (t, b) = n.any_orthonormal_pair();
-        let z = (1.0 - u.x).max(0.0).sqrt();
-        (t * (r * phi.cos()) + b * (r * phi.sin()) + n * z).normalize()
-    }
-}
+use kiln_fixtures::SplitMix64;
 
 /// Two triangles of the quad a, b, c, d (corners in order); front is counter-clockwise.
 pub fn quad(out: &mut Vec<Triangle>, a: Vec3, b: Vec3, c: Vec3, d: Vec3) {
@@ -252,7 +190,7 @@ pub const CORNELL_CAMERA: (Vec3, Vec3, f32) = (
 /// A furnished room of about 57k triangles (20 × 4 × 20 units): subdivided walls, floor and
 /// ceiling facing inwards, 300 boxes (tables, shelves, crates) and 26 tessellated spheres.
 pub fn interior(seed: u64) -> Vec<Triangle> {
-    let mut rng = Rng::new(seed);
+    let mut rng = SplitMix64::new(seed);
     let mut out = Vec::new();
     let (w, h) = (20.0, 4.0);
     let n = 32;
@@ -270,7 +208,7 @@ pub fn interior(seed: u64) -> Vec<Triangle> {
             rng.range(0.2, 2.0),
         );
         let lo = rng.in_box(Vec3::new(0.1, 0.0, 0.1), Vec3::new(w - 2.1, 1.0, w - 2.1));
-        let lo = Vec3::new(lo.x, if rng.f32() < 0.7 { 0.0 } else { lo.y }, lo.z);
+        let lo = Vec3::new(lo.x, if rng.next_f32() < 0.7 { 0.0 } else { lo.y }, lo.z);
         cuboid(&mut out, lo, lo + size);
     }
     for _ in 0..26 {
@@ -288,7 +226,7 @@ pub const INTERIOR_CAMERA: (Vec3, Vec3, f32) =
 /// About a million triangles: a 600 × 600 displaced terrain (720k triangles) with 20 000
 /// boxes standing on it (240k).
 pub fn terrain(seed: u64) -> Vec<Triangle> {
-    let mut rng = Rng::new(seed);
+    let mut rng = SplitMix64::new(seed);
     let n = 600;
     let size = 1000.0;
     let height = |x: f32, z: f32| {
@@ -356,7 +294,7 @@ pub fn camera_rays(camera: (Vec3, Vec3, f32), width: usize, height: usize) -> Ve
 /// on their front side (the scene generators face their surfaces into the open), spawned
 /// with the surface's error bound.
 pub fn bounce_rays(triangles: &[Triangle], count: usize, seed: u64) -> Vec<Ray> {
-    let mut rng = Rng::new(seed);
+    let mut rng = SplitMix64::new(seed);
     let mut rays = Vec::with_capacity(count);
     while rays.len() < count {
         let tri = &triangles[rng.below(triangles.len())];
@@ -364,7 +302,7 @@ pub fn bounce_rays(triangles: &[Triangle], count: usize, seed: u64) -> Vec<Ray> 
         if n == Vec3::ZERO {
             continue;
         }
-        let (b1, b2) = kiln::math::sampling::uniform_triangle(rng.vec2());
+        let (b1, b2) = kiln::math::sampling::uniform_triangle(rng.next_vec2());
         let w = rng.cosine_about(n);
         rays.push(tri.surface_point(b1, b2).spawn_ray(n, w));
     }

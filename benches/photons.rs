@@ -6,7 +6,7 @@ use glam::Vec3;
 use kiln::math::rng::Domain;
 use kiln::math::{sampling, Rgb, Rng};
 use kiln::photon::{trace_photons, PhotonMap, PhotonPaths, PhotonSettings};
-use kiln_fixtures::cornell_box;
+use kiln_fixtures::{cornell_box, SplitMix64};
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -67,7 +67,7 @@ fn bench(c: &mut Criterion) {
     });
 
     // Query points on the floor and walls of the box.
-    let mut rng = Rng::new(1, Domain::Test, 0);
+    let mut rng = SplitMix64::new(1);
     let queries: Vec<(Vec3, Vec3)> = (0..QUERIES)
         .map(|i| {
             let u = sampling::r2(i as u32, rng.next_vec2());

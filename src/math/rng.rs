@@ -6,7 +6,8 @@
 
 use glam::Vec2;
 
-/// Which stage a stream belongs to, so that photon 7 and texel 7 draw unrelated numbers.
+/// Which stage a stream belongs to, so that photon 7 and texel 7 draw unrelated numbers. The
+/// numbers go into every stream's key: a domain keeps its number for good.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[repr(u64)]
 pub enum Domain {
@@ -15,7 +16,6 @@ pub enum Domain {
     Pixel = 3,
     Light = 4,
     Patch = 5,
-    Test = 6,
     /// A candidate light probe's validity rays, keyed by candidate.
     ProbePlacement = 7,
     /// A light probe's transport rays, keyed by probe.

@@ -3,8 +3,8 @@
 use crate::common::chi2::Chi2;
 use glam::{Vec2, Vec3};
 use kiln::material::{fresnel_dielectric, refract, Bsdf, Lobe, Transport};
-use kiln::math::rng::{Domain, Rng};
 use kiln::math::Rgb;
+use kiln_fixtures::SplitMix64;
 
 #[test]
 fn fresnel_matches_closed_forms() {
@@ -56,7 +56,7 @@ fn dielectric_splits_by_fresnel_and_conserves_flux() {
     let t = 40f32.to_radians();
     let wo = Vec3::new(t.sin(), 0.0, t.cos());
     let f = fresnel_dielectric(t.cos(), 1.5) as f64;
-    let mut rng = Rng::new(3, Domain::Test, 0);
+    let mut rng = SplitMix64::new(3);
     let n = 200_000;
     let mut reflected = 0usize;
     for _ in 0..n {
@@ -96,7 +96,7 @@ fn diffuse_sampling_matches_eval_over_pdf() {
     let bsdf = Bsdf::Diffuse { albedo };
     let n = Vec3::new(0.0, 0.6, 0.8);
     let wo = Vec3::new(0.0, 0.0, 1.0);
-    let mut rng = Rng::new(4, Domain::Test, 0);
+    let mut rng = SplitMix64::new(4);
     let frame = kiln::math::Frame::from_normal(n);
     let p = Chi2 {
         theta_bins: 10,

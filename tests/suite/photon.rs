@@ -19,7 +19,7 @@ use kiln::photon::{
 };
 use kiln::scene::Scene;
 use kiln_fixtures::{
-    cornell_box, Cuboid, Facing, LightDesc, MaterialDesc, Parallelogram, SceneBuilder,
+    cornell_box, Cuboid, Facing, LightDesc, MaterialDesc, Parallelogram, SceneBuilder, SplitMix64,
 };
 use std::f32::consts::PI;
 
@@ -461,7 +461,7 @@ fn glass_slab_caustic() {
 /// The k-d tree estimate matches a brute-force k-NN over the same photons.
 #[test]
 fn estimate_matches_brute_force() {
-    let mut rng = Rng::new(8, Domain::Test, 0);
+    let mut rng = SplitMix64::new(8);
     let photons: Vec<Photon> = (0..20_000)
         .map(|i| {
             let p = Vec3::new(rng.next_f32(), 0.02 * rng.next_f32(), rng.next_f32());
@@ -570,7 +570,7 @@ fn flux_round_trips_to_16_bits() {
 #[test]
 fn directions_round_trip() {
     use kiln::photon::OctUnit;
-    let mut rng = Rng::new(1, Domain::Test, 0);
+    let mut rng = SplitMix64::new(1);
     for _ in 0..10_000 {
         let d = kiln::math::sampling::uniform_sphere(rng.next_vec2());
         let back = OctUnit::pack(d).unpack();

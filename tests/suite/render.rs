@@ -193,7 +193,7 @@ fn a_point_light_over_a_diffuse_plane_matches_the_closed_form() {
     for y in 0..size {
         for x in 0..size {
             let ray = pinhole.ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
-            let mut rng = Rng::new(1, Domain::Test, (y * size + x) as u64);
+            let mut rng = Rng::new(1, Domain::Pixel, (y * size + x) as u64);
             let mut rays = 0;
             let l = integrator.radiance(&ray, Vec2::ZERO, &mut rng, &mut rays);
             assert_eq!(rays, 2, "one camera ray, one shadow ray");
@@ -460,7 +460,7 @@ fn shadow_ray_geometry_keeps_off_the_surface() {
     let l = integrator.radiance(
         &ray,
         Vec2::ZERO,
-        &mut Rng::new(3, Domain::Test, 0),
+        &mut Rng::new(3, Domain::Pixel, 0),
         &mut rays,
     );
     let want = point_light_radiance(albedo, intensity, light, p);
@@ -469,7 +469,7 @@ fn shadow_ray_geometry_keeps_off_the_surface() {
     let l = integrator.radiance(
         &below,
         Vec2::ZERO,
-        &mut Rng::new(3, Domain::Test, 1),
+        &mut Rng::new(3, Domain::Pixel, 1),
         &mut rays,
     );
     assert_eq!(l, Rgb::BLACK);

@@ -6,6 +6,7 @@ use glam::{Vec2, Vec3};
 use kiln::math::rng::{Domain, Rng};
 use kiln::math::sampling::{self, Distribution1D};
 use kiln::math::Frame;
+use kiln_fixtures::SplitMix64;
 use std::f64::consts::PI;
 
 const BINS: Chi2 = Chi2 {
@@ -15,7 +16,7 @@ const BINS: Chi2 = Chi2 {
 const N: usize = 200_000;
 
 fn uniforms(seed: u64) -> impl FnMut() -> Vec2 {
-    let mut rng = Rng::new(seed, Domain::Test, 0);
+    let mut rng = SplitMix64::new(seed);
     move || rng.next_vec2()
 }
 

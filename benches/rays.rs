@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use geometry_support::{
-    bounce_rays, camera_rays, cornell_box, interior, terrain, CORNELL_CAMERA, INTERIOR_CAMERA,
+    bounce_rays, camera_rays, cornell_box, cornell_camera, interior, terrain, INTERIOR_CAMERA,
     TERRAIN_CAMERA,
 };
 use glam::Vec3;
@@ -31,7 +31,7 @@ fn scenes() -> Vec<Scene> {
         Scene {
             name: "cornell",
             triangles: cornell_box(),
-            camera: CORNELL_CAMERA,
+            camera: cornell_camera(),
         },
         Scene {
             name: "interior57k",

@@ -49,97 +49,36 @@ impl Mesh {
     }
 }
 
-/// The measured Cornell box in metres: the room (five faces, normals into
-/// the box), the short and tall blocks (normals outwards) and the light quad
+/// The measured Cornell box ([`kiln_fixtures::cornell`]) in metres: the room (five faces,
+/// normals into the box), the short and tall blocks (normals outwards) and the light quad
 /// 0.5 mm below the ceiling (normal down).
 pub fn cornell_box() -> Vec<Mesh> {
-    let mm = |x: f32, y: f32, z: f32| Vec3::new(x, y, z) * 0.001;
-    let quad = |q: [f32; 12]| {
-        [
-            mm(q[0], q[1], q[2]),
-            mm(q[3], q[4], q[5]),
-            mm(q[6], q[7], q[8]),
-            mm(q[9], q[10], q[11]),
-        ]
+    use kiln_fixtures::cornell::{
+        block_inside, quad_m, QuadMm, BACK_WALL, CEILING, FLOOR, LEFT_WALL, LIGHT, RIGHT_WALL,
+        SHORT_BLOCK, TALL_BLOCK,
     };
-    let centre = mm(278.0, 274.4, 279.6);
+    let walls = [FLOOR, CEILING, BACK_WALL, RIGHT_WALL, LEFT_WALL].map(|q| quad_m(&q));
+    // Inside the (convex) room: the mean of its corners.
+    let centre = walls.iter().flatten().sum::<Vec3>() / 20.0;
     let mut room = Mesh::default();
-    for q in [
-        [
-            552.8, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 559.2, 549.6, 0.0, 559.2,
-        ],
-        [
-            556.0, 548.8, 0.0, 556.0, 548.8, 559.2, 0.0, 548.8, 559.2, 0.0, 548.8, 0.0,
-        ],
-        [
-            549.6, 0.0, 559.2, 0.0, 0.0, 559.2, 0.0, 548.8, 559.2, 556.0, 548.8, 559.2,
-        ],
-        [
-            0.0, 0.0, 559.2, 0.0, 0.0, 0.0, 0.0, 548.8, 0.0, 0.0, 548.8, 559.2,
-        ],
-        [
-            552.8, 0.0, 0.0, 549.6, 0.0, 559.2, 556.0, 548.8, 559.2, 556.0, 548.8, 0.0,
-        ],
-    ] {
-        room.quad(quad(q), centre);
+    for q in walls {
+        room.quad(q, centre);
     }
-    let block = |quads: [[f32; 12]; 5], centre: Vec3| {
+    let block = |quads: &[QuadMm; 5]| {
+        let centre = block_inside(quads);
         let mut m = Mesh::default();
         for q in quads {
-            let corners = quad(q);
+            let corners = quad_m(q);
             // Outwards: away from the block's centre.
             let face = corners.iter().sum::<Vec3>() / 4.0;
             m.quad(corners, face + (face - centre));
         }
         m
     };
-    let short = block(
-        [
-            [
-                130.0, 165.0, 65.0, 82.0, 165.0, 225.0, 240.0, 165.0, 272.0, 290.0, 165.0, 114.0,
-            ],
-            [
-                290.0, 0.0, 114.0, 290.0, 165.0, 114.0, 240.0, 165.0, 272.0, 240.0, 0.0, 272.0,
-            ],
-            [
-                130.0, 0.0, 65.0, 130.0, 165.0, 65.0, 290.0, 165.0, 114.0, 290.0, 0.0, 114.0,
-            ],
-            [
-                82.0, 0.0, 225.0, 82.0, 165.0, 225.0, 130.0, 165.0, 65.0, 130.0, 0.0, 65.0,
-            ],
-            [
-                240.0, 0.0, 272.0, 240.0, 165.0, 272.0, 82.0, 165.0, 225.0, 82.0, 0.0, 225.0,
-            ],
-        ],
-        mm(186.0, 82.5, 169.0),
-    );
-    let tall = block(
-        [
-            [
-                423.0, 330.0, 247.0, 265.0, 330.0, 296.0, 314.0, 330.0, 456.0, 472.0, 330.0, 406.0,
-            ],
-            [
-                423.0, 0.0, 247.0, 423.0, 330.0, 247.0, 472.0, 330.0, 406.0, 472.0, 0.0, 406.0,
-            ],
-            [
-                472.0, 0.0, 406.0, 472.0, 330.0, 406.0, 314.0, 330.0, 456.0, 314.0, 0.0, 456.0,
-            ],
-            [
-                314.0, 0.0, 456.0, 314.0, 330.0, 456.0, 265.0, 330.0, 296.0, 265.0, 0.0, 296.0,
-            ],
-            [
-                265.0, 0.0, 296.0, 265.0, 330.0, 296.0, 423.0, 330.0, 247.0, 423.0, 0.0, 247.0,
-            ],
-        ],
-        mm(368.5, 165.0, 351.5),
-    );
+    let (short, tall) = (block(&SHORT_BLOCK), block(&TALL_BLOCK));
     let mut light = Mesh::default();
-    light.quad(
-        quad([
-            343.0, 548.3, 227.0, 343.0, 548.3, 332.0, 213.0, 548.3, 332.0, 213.0, 548.3, 227.0,
-        ]),
-        mm(278.0, 0.0, 279.5),
-    );
+    // Down, towards the room's inside.
+    light.quad(quad_m(&LIGHT), centre);
     vec![room, short, tall, light]
 }
 

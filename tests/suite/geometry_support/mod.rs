@@ -70,122 +70,26 @@ pub fn sphere(out: &mut Vec<Triangle>, centre: Vec3, radius: f32, stacks: usize,
     }
 }
 
-/// The Cornell box from the measured data (`/work/shared/reference/cornell-box.md`), in
-/// metres, the light dropped 0.5 mm below the ceiling: 36 triangles facing into the box.
+/// The measured Cornell box ([`kiln_fixtures::cornell`]) in metres, the light dropped 0.5 mm
+/// below the ceiling: 36 triangles facing into the box.
 pub fn cornell_box() -> Vec<Triangle> {
-    let mm = |x: f32, y: f32, z: f32| Vec3::new(x, y, z) * 0.001;
-    let quads: [[[f32; 3]; 4]; 16] = [
-        [
-            [552.8, 0.0, 0.0],
-            [0.0, 0.0, 0.0],
-            [0.0, 0.0, 559.2],
-            [549.6, 0.0, 559.2],
-        ],
-        [
-            [343.0, 548.3, 227.0],
-            [343.0, 548.3, 332.0],
-            [213.0, 548.3, 332.0],
-            [213.0, 548.3, 227.0],
-        ],
-        [
-            [556.0, 548.8, 0.0],
-            [556.0, 548.8, 559.2],
-            [0.0, 548.8, 559.2],
-            [0.0, 548.8, 0.0],
-        ],
-        [
-            [549.6, 0.0, 559.2],
-            [0.0, 0.0, 559.2],
-            [0.0, 548.8, 559.2],
-            [556.0, 548.8, 559.2],
-        ],
-        [
-            [0.0, 0.0, 559.2],
-            [0.0, 0.0, 0.0],
-            [0.0, 548.8, 0.0],
-            [0.0, 548.8, 559.2],
-        ],
-        [
-            [552.8, 0.0, 0.0],
-            [549.6, 0.0, 559.2],
-            [556.0, 548.8, 559.2],
-            [556.0, 548.8, 0.0],
-        ],
-        [
-            [130.0, 165.0, 65.0],
-            [82.0, 165.0, 225.0],
-            [240.0, 165.0, 272.0],
-            [290.0, 165.0, 114.0],
-        ],
-        [
-            [290.0, 0.0, 114.0],
-            [290.0, 165.0, 114.0],
-            [240.0, 165.0, 272.0],
-            [240.0, 0.0, 272.0],
-        ],
-        [
-            [130.0, 0.0, 65.0],
-            [130.0, 165.0, 65.0],
-            [290.0, 165.0, 114.0],
-            [290.0, 0.0, 114.0],
-        ],
-        [
-            [82.0, 0.0, 225.0],
-            [82.0, 165.0, 225.0],
-            [130.0, 165.0, 65.0],
-            [130.0, 0.0, 65.0],
-        ],
-        [
-            [240.0, 0.0, 272.0],
-            [240.0, 165.0, 272.0],
-            [82.0, 165.0, 225.0],
-            [82.0, 0.0, 225.0],
-        ],
-        [
-            [423.0, 330.0, 247.0],
-            [265.0, 330.0, 296.0],
-            [314.0, 330.0, 456.0],
-            [472.0, 330.0, 406.0],
-        ],
-        [
-            [423.0, 0.0, 247.0],
-            [423.0, 330.0, 247.0],
-            [472.0, 330.0, 406.0],
-            [472.0, 0.0, 406.0],
-        ],
-        [
-            [472.0, 0.0, 406.0],
-            [472.0, 330.0, 406.0],
-            [314.0, 330.0, 456.0],
-            [314.0, 0.0, 456.0],
-        ],
-        [
-            [314.0, 0.0, 456.0],
-            [314.0, 330.0, 456.0],
-            [265.0, 330.0, 296.0],
-            [265.0, 0.0, 296.0],
-        ],
-        [
-            [265.0, 0.0, 296.0],
-            [265.0, 330.0, 296.0],
-            [423.0, 330.0, 247.0],
-            [423.0, 0.0, 247.0],
-        ],
-    ];
+    use kiln_fixtures::cornell::{
+        quad_m, BACK_WALL, CEILING, FLOOR, LEFT_WALL, LIGHT, RIGHT_WALL, SHORT_BLOCK, TALL_BLOCK,
+    };
+    let room = [FLOOR, LIGHT, CEILING, BACK_WALL, RIGHT_WALL, LEFT_WALL];
     let mut out = Vec::new();
-    for q in quads {
-        let [a, b, c, d] = q.map(|[x, y, z]| mm(x, y, z));
+    for q in room.iter().chain(&SHORT_BLOCK).chain(&TALL_BLOCK) {
+        let [a, b, c, d] = quad_m(q);
         quad(&mut out, a, b, c, d);
     }
     out
 }
 
 /// Camera of the Cornell box: position and view direction (metres), vertical field of view.
-pub const CORNELL_CAMERA: (Vec3, Vec3, f32) = (
-    Vec3::new(0.278, 0.273, -0.8),
-    Vec3::new(0.0, 0.0, 1.0),
-    0.686, // 2 atan(12.5 / 35) radians
-);
+pub fn cornell_camera() -> (Vec3, Vec3, f32) {
+    use kiln_fixtures::cornell::{camera_yfov, mm, CAMERA_MM};
+    (mm(CAMERA_MM), Vec3::Z, camera_yfov())
+}
 
 /// A furnished room of about 57k triangles (20 × 4 × 20 units): subdivided walls, floor and
 /// ceiling facing inwards, 300 boxes (tables, shelves, crates) and 26 tessellated spheres.

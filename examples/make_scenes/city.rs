@@ -11,10 +11,10 @@
 use std::path::Path;
 
 use glam::{Quat, Vec2, Vec3};
+use kiln_fixtures::document::{Camera, Document, Light, Material, Node, Primitive};
+use kiln_fixtures::mesh::{look_rotation, MeshData};
 use kiln_fixtures::SplitMix64;
 
-use crate::gltf_doc::{Camera, Document, Light, Material, Node, Primitive};
-use crate::mesh::{look_rotation, MeshData};
 use crate::Summary;
 
 /// Half the terrain's side, metres.

@@ -4,14 +4,13 @@
 use std::path::Path;
 
 use glam::{Quat, Vec3};
-
 use kiln_fixtures::cornell::{
     block_inside, camera_yfov, mm, quad_m, QuadMm, BACK_WALL, CAMERA_MM, CEILING, FLOOR, GREEN,
     LEFT_WALL, LIGHT, RED, RIGHT_WALL, SHORT_BLOCK, TALL_BLOCK, WHITE,
 };
+use kiln_fixtures::document::{Camera, Document, Material, Node};
+use kiln_fixtures::mesh::MeshData;
 
-use crate::gltf_doc::{Camera, Document, Material, Node};
-use crate::mesh::MeshData;
 use crate::Summary;
 
 /// A block (its top, then its four sides) with each face facing away from its inside.

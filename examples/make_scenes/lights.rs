@@ -6,9 +6,9 @@
 use std::path::Path;
 
 use glam::{Quat, Vec3};
+use kiln_fixtures::document::{Camera, Document, Light, Material, Node};
+use kiln_fixtures::mesh::{look_rotation, MeshData};
 
-use crate::gltf_doc::{Camera, Document, Light, Material, Node};
-use crate::mesh::{look_rotation, MeshData};
 use crate::Summary;
 
 /// The checker texture's file name, beside `lights.gltf`.

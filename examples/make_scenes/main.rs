@@ -15,9 +15,7 @@
 
 mod city;
 mod cornell;
-mod gltf_doc;
 mod lights;
-mod mesh;
 mod sun_room;
 mod test_data;
 mod verify;
@@ -26,7 +24,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use gltf_doc::Document;
+use kiln_fixtures::document::Document;
 
 /// The repository tracks no file larger than this.
 const MAX_FILE_BYTES: u64 = 2 * 1024 * 1024;

@@ -9,9 +9,9 @@
 use std::path::Path;
 
 use glam::{Quat, Vec3};
+use kiln_fixtures::document::{Camera, Document, Light, Material, Node};
+use kiln_fixtures::mesh::{look_rotation, MeshData};
 
-use crate::gltf_doc::{Camera, Document, Light, Material, Node};
-use crate::mesh::{look_rotation, MeshData};
 use crate::Summary;
 
 const HALF_X: f32 = 3.0;

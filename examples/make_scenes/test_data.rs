@@ -6,11 +6,10 @@ use std::fs;
 use std::path::Path;
 
 use glam::{Mat4, Quat, Vec3};
-
-use crate::gltf_doc::{
+use kiln_fixtures::document::{
     write_json, BufferSource, Camera, Document, Light, Material, Mode, Node, Primitive,
 };
-use crate::mesh::{look_rotation, MeshData};
+use kiln_fixtures::mesh::{look_rotation, MeshData};
 
 /// A square of side `size` at height `y` centred on the Y axis, facing `facing` (±Y).
 fn square(size: f32, y: f32, facing: Vec3) -> MeshData {

@@ -1,10 +1,13 @@
-//! kiln-fixtures, the test scenes built in code: boxes face the way they are told, and what
-//! a builder describes is what loading its glTF gives.
+//! kiln-fixtures, the scenes built in code: shapes and boxes face the way they are told, what
+//! a builder describes is what loading its glTF gives, and numbers keep their short form.
 
+use glam::Mat4;
 use glam::Vec3;
 use kiln::light::Light;
 use kiln::math::Rgb;
 use kiln::scene::Camera;
+use kiln_fixtures::document::num;
+use kiln_fixtures::mesh::{look_rotation, MeshData};
 use kiln_fixtures::{
     cornell_box, Cuboid, Facing, LightDesc, MaterialDesc, Parallelogram, SceneBuilder,
 };
@@ -174,4 +177,37 @@ fn the_cornell_box_has_its_walls_light_and_camera() {
     assert!((scene.bounds.max - Vec3::splat(0.55)).abs().max_element() < 1e-6);
     assert_eq!(scene.bounds.min, Vec3::ZERO);
     assert_eq!(scene.cameras.len(), 1);
+}
+
+#[test]
+fn numbers_keep_their_short_form() {
+    assert_eq!(num(0.725).to_string(), "0.725");
+    assert_eq!(num(17.0).to_string(), "17.0");
+}
+
+#[test]
+fn a_quad_keeps_its_counter_clockwise_order_and_newell_normal() {
+    let square = [Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
+    let quad = MeshData::quad(square, Vec3::Z);
+    assert_eq!(quad.positions, square);
+    assert!((quad.normals[0] - Vec3::Z).length() < 1e-6);
+    let flipped = MeshData::quad(square, -Vec3::Z);
+    assert!((flipped.normals[0] + Vec3::Z).length() < 1e-6);
+    flipped.check_winding("flipped quad");
+}
+
+#[test]
+fn look_rotation_maps_minus_z_to_forward() {
+    let forward = Vec3::new(0.3, -0.5, 1.0).normalize();
+    let q = look_rotation(forward, Vec3::Y);
+    assert!((q * Vec3::NEG_Z - forward).length() < 1e-5);
+}
+
+#[test]
+fn shapes_wind_outwards() {
+    MeshData::cuboid(Vec3::ZERO, Vec3::ONE).check_winding("cuboid");
+    MeshData::uv_sphere(Vec3::ZERO, 1.0, 16, 8).check_winding("sphere");
+    let mirrored = MeshData::cuboid(Vec3::ZERO, Vec3::ONE)
+        .transformed(Mat4::from_scale(Vec3::new(-1.0, 1.0, 1.0)));
+    mirrored.check_winding("mirrored cuboid");
 }

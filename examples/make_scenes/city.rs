@@ -15,7 +15,7 @@ use kiln_fixtures::document::{Camera, Document, Light, Material, Node, Primitive
 use kiln_fixtures::mesh::{look_rotation, MeshData};
 use kiln_fixtures::SplitMix64;
 
-use crate::Summary;
+use crate::{Summary, GENERATOR};
 
 /// Half the terrain's side, metres.
 const TERRAIN_HALF: f32 = 1200.0;
@@ -327,7 +327,7 @@ const BUILDINGS: [Building; 4] = [
 ];
 
 pub fn city(dir: &Path) -> std::io::Result<Summary> {
-    let mut doc = Document::new();
+    let mut doc = Document::new(GENERATOR);
     let grass = doc.add_material(Material::diffuse("terrain_grass", [0.25, 0.33, 0.16]));
     let concrete = doc.add_material(Material::diffuse("concrete", [0.55, 0.53, 0.5]));
     let brick = doc.add_material(Material::diffuse("brick", [0.45, 0.22, 0.15]));
@@ -428,7 +428,7 @@ pub fn city(dir: &Path) -> std::io::Result<Summary> {
     let camera = doc.add_camera(Camera {
         name: "camera".into(),
         yfov: 45f32.to_radians(),
-        aspect_ratio: 16.0 / 9.0,
+        aspect_ratio: Some(16.0 / 9.0),
         znear: 1.0,
         zfar: Some(6000.0),
     });

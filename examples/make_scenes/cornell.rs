@@ -11,7 +11,7 @@ use kiln_fixtures::cornell::{
 use kiln_fixtures::document::{Camera, Document, Material, Node};
 use kiln_fixtures::mesh::MeshData;
 
-use crate::Summary;
+use crate::{Summary, GENERATOR};
 
 /// A block (its top, then its four sides) with each face facing away from its inside.
 fn block(faces: &[QuadMm; 5]) -> MeshData {
@@ -27,7 +27,7 @@ struct Room {
 }
 
 fn room() -> Room {
-    let mut doc = Document::new();
+    let mut doc = Document::new(GENERATOR);
     let white = doc.add_material(Material::diffuse("white", WHITE));
     let red = doc.add_material(Material::diffuse("red", RED));
     let green = doc.add_material(Material::diffuse("green", GREEN));
@@ -60,7 +60,7 @@ fn finish(mut room: Room, dir: &Path, stem: &str) -> std::io::Result<Summary> {
     let camera = room.doc.add_camera(Camera {
         name: "camera".into(),
         yfov: camera_yfov(),
-        aspect_ratio: 1.0,
+        aspect_ratio: Some(1.0),
         znear: 0.01,
         zfar: Some(10.0),
     });

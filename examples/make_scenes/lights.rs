@@ -9,7 +9,7 @@ use glam::{Quat, Vec3};
 use kiln_fixtures::document::{Camera, Document, Light, Material, Node};
 use kiln_fixtures::mesh::{look_rotation, MeshData};
 
-use crate::Summary;
+use crate::{Summary, GENERATOR};
 
 /// The checker texture's file name, beside `lights.gltf`.
 const CHECKER_PNG: &str = "lights-checker.png";
@@ -38,7 +38,7 @@ fn place(doc: &mut Document, name: &str, mesh: usize, base: Vec3, yaw_deg: f32) 
 
 pub fn lights(dir: &Path) -> std::io::Result<Summary> {
     write_checker(&dir.join(CHECKER_PNG)).map_err(std::io::Error::other)?;
-    let mut doc = Document::new();
+    let mut doc = Document::new(GENERATOR);
     let floor_mat = doc.add_material(Material::diffuse("floor_grey", [0.6, 0.6, 0.6]));
     let wall_mat = doc.add_material(Material::diffuse("wall_white", [0.75, 0.74, 0.72]));
     let blue = doc.add_material(Material::diffuse("blue_paint", [0.2, 0.35, 0.7]));
@@ -164,7 +164,7 @@ pub fn lights(dir: &Path) -> std::io::Result<Summary> {
     let camera = doc.add_camera(Camera {
         name: "camera".into(),
         yfov: 50f32.to_radians(),
-        aspect_ratio: 1.5,
+        aspect_ratio: Some(1.5),
         znear: 0.05,
         zfar: Some(50.0),
     });

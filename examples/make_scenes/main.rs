@@ -1,6 +1,7 @@
 //! Generates kiln's shipped scenes (`scenes/`) and the loader's test inputs
-//! (`tests/data/`) as plain glTF 2.0: JSON written with serde_json, geometry in
-//! little-endian binary buffers. Output is deterministic: no clocks, fixed seeds.
+//! (`tests/data/`) as plain glTF 2.0, through kiln-fixtures' writer
+//! (`kiln_fixtures::document`): `gltf::json` objects, geometry in little-endian binary
+//! buffers. Output is deterministic: no clocks, fixed seeds.
 //!
 //! ```text
 //! cargo run --release --example make_scenes              # both
@@ -25,6 +26,9 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use kiln_fixtures::document::Document;
+
+/// The `asset.generator` of every file written here.
+pub const GENERATOR: &str = "kiln make_scenes";
 
 /// The repository tracks no file larger than this.
 const MAX_FILE_BYTES: u64 = 2 * 1024 * 1024;

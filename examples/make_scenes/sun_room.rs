@@ -12,7 +12,7 @@ use glam::{Quat, Vec3};
 use kiln_fixtures::document::{Camera, Document, Light, Material, Node};
 use kiln_fixtures::mesh::{look_rotation, MeshData};
 
-use crate::Summary;
+use crate::{Summary, GENERATOR};
 
 const HALF_X: f32 = 3.0;
 const HEIGHT: f32 = 3.0;
@@ -168,7 +168,7 @@ fn window_reveal() -> MeshData {
 }
 
 pub fn sun_room(dir: &Path) -> std::io::Result<Summary> {
-    let mut doc = Document::new();
+    let mut doc = Document::new(GENERATOR);
     let wood = doc.add_material(Material::diffuse("wood_floor", [0.5, 0.32, 0.18]));
     let wall_paint = doc.add_material(Material::diffuse("wall_paint", [0.8, 0.78, 0.74]));
     let ceiling_paint = doc.add_material(Material::diffuse("ceiling_paint", [0.85, 0.85, 0.85]));
@@ -244,7 +244,7 @@ pub fn sun_room(dir: &Path) -> std::io::Result<Summary> {
     let camera = doc.add_camera(Camera {
         name: "camera".into(),
         yfov: 60f32.to_radians(),
-        aspect_ratio: 1.5,
+        aspect_ratio: Some(1.5),
         znear: 0.05,
         zfar: Some(50.0),
     });

@@ -7,9 +7,12 @@ use std::path::Path;
 
 use glam::{Mat4, Quat, Vec3};
 use kiln_fixtures::document::{
-    write_json, BufferSource, Camera, Document, Light, Material, Mode, Node, Primitive,
+    to_pretty_string, write_json, BufferSource, Camera, Document, Light, Material, Mode, Node,
+    Primitive,
 };
 use kiln_fixtures::mesh::{look_rotation, MeshData};
+
+use crate::GENERATOR;
 
 /// A square of side `size` at height `y` centred on the Y axis, facing `facing` (±Y).
 fn square(size: f32, y: f32, facing: Vec3) -> MeshData {
@@ -22,7 +25,7 @@ fn add_camera(doc: &mut Document, eye: Vec3, target: Vec3) {
     let camera = doc.add_camera(Camera {
         name: "camera".into(),
         yfov: 60f32.to_radians(),
-        aspect_ratio: 1.0,
+        aspect_ratio: Some(1.0),
         znear: 0.01,
         zfar: Some(100.0),
     });
@@ -45,7 +48,7 @@ fn add_point_light(doc: &mut Document, at: Vec3, intensity: f32) {
 /// A valid 2 x 2 m grey floor under a 1 W/sr point light at 1 m, with a camera:
 /// the base the buffer and extension cases break.
 fn tiny() -> Document {
-    let mut doc = Document::new();
+    let mut doc = Document::new(GENERATOR);
     let grey = doc.add_material(Material::diffuse("grey", [0.5, 0.5, 0.5]));
     let floor = doc.add_simple_mesh("floor", square(2.0, 0.0, Vec3::Y), grey);
     doc.add_root(Node::named("floor").with_mesh(floor));
@@ -69,7 +72,7 @@ fn not_gltf(dir: &Path) -> std::io::Result<()> {
 
 fn invalid_json(dir: &Path) -> std::io::Result<()> {
     let json = tiny().to_json("invalid-json", BufferSource::Uri("invalid-json.bin"));
-    let text = serde_json::to_string_pretty(&json).expect("JSON serialises");
+    let text = to_pretty_string(&json);
     // Cut mid-document: unbalanced braces, the file simply stops.
     fs::write(dir.join("invalid-json.gltf"), &text[..text.len() / 2])
 }
@@ -89,7 +92,7 @@ fn short_buffer(dir: &Path) -> std::io::Result<()> {
 }
 
 fn index_out_of_range(dir: &Path) -> std::io::Result<()> {
-    let mut doc = Document::new();
+    let mut doc = Document::new(GENERATOR);
     let grey = doc.add_material(Material::diffuse("grey", [0.5, 0.5, 0.5]));
     let mut quad = square(2.0, 0.0, Vec3::Y);
     // Four vertices; the second triangle's last index is 7.
@@ -102,7 +105,7 @@ fn index_out_of_range(dir: &Path) -> std::io::Result<()> {
 }
 
 fn nan_positions(dir: &Path) -> std::io::Result<()> {
-    let mut doc = Document::new();
+    let mut doc = Document::new(GENERATOR);
     let grey = doc.add_material(Material::diffuse("grey", [0.5, 0.5, 0.5]));
     let good = doc.add_simple_mesh("good_floor", square(2.0, 0.0, Vec3::Y), grey);
     doc.add_root(Node::named("good_floor").with_mesh(good));
@@ -117,7 +120,7 @@ fn nan_positions(dir: &Path) -> std::io::Result<()> {
 }
 
 fn degenerate(dir: &Path) -> std::io::Result<()> {
-    let mut doc = Document::new();
+    let mut doc = Document::new(GENERATOR);
     let grey = doc.add_material(Material::diffuse("grey", [0.5, 0.5, 0.5]));
     let mut mesh = square(2.0, 0.0, Vec3::Y);
     // Vertex 4 is the midpoint of edge 0-1 (collinear); vertex 5 repeats vertex 2's position.
@@ -147,7 +150,7 @@ fn unknown_required_extension(dir: &Path) -> std::io::Result<()> {
 }
 
 fn no_light(dir: &Path) -> std::io::Result<()> {
-    let mut doc = Document::new();
+    let mut doc = Document::new(GENERATOR);
     let grey = doc.add_material(Material::diffuse("grey", [0.5, 0.5, 0.5]));
     let floor = doc.add_simple_mesh("floor", square(2.0, 0.0, Vec3::Y), grey);
     doc.add_root(Node::named("floor").with_mesh(floor));
@@ -164,7 +167,7 @@ fn data_uri(dir: &Path) -> std::io::Result<()> {
 
 /// The world transforms here are spelled out in `tests/data/README.md`.
 fn matrix_transform(dir: &Path) -> std::io::Result<()> {
-    let mut doc = Document::new();
+    let mut doc = Document::new(GENERATOR);
     let grey = doc.add_material(Material::diffuse("grey", [0.5, 0.5, 0.5]));
     let unit_quad = doc.add_simple_mesh("unit_quad", square(1.0, 0.0, Vec3::Y), grey);
 
@@ -233,7 +236,7 @@ fn matrix_transform(dir: &Path) -> std::io::Result<()> {
 }
 
 fn point_over_floor(dir: &Path) -> std::io::Result<()> {
-    let mut doc = Document::new();
+    let mut doc = Document::new(GENERATOR);
     let black = doc.add_material(Material::diffuse("black", [0.0, 0.0, 0.0]));
     let floor = doc.add_simple_mesh("floor", square(10.0, 0.0, Vec3::Y), black);
     doc.add_root(Node::named("floor").with_mesh(floor));
@@ -243,7 +246,7 @@ fn point_over_floor(dir: &Path) -> std::io::Result<()> {
 }
 
 fn emitter_over_floor(dir: &Path) -> std::io::Result<()> {
-    let mut doc = Document::new();
+    let mut doc = Document::new(GENERATOR);
     let black = doc.add_material(Material::diffuse("black", [0.0, 0.0, 0.0]));
     let emitter = doc.add_material(Material::emitter("emitter", [1.0, 1.0, 1.0], 1.0, false));
     let floor = doc.add_simple_mesh("floor", square(10.0, 0.0, Vec3::Y), black);

@@ -54,7 +54,7 @@ fn ensure(ok: bool, what: impl FnOnce() -> String) -> Check {
 fn load_scene(path: &Path) -> Result<Vec<WorldTriangle>, String> {
     let (doc, buffers, _) = gltf::import(path).map_err(|e| format!("import: {e}"))?;
     ensure(
-        doc.as_json().asset.generator.as_deref() == Some("kiln make_scenes"),
+        doc.as_json().asset.generator.as_deref() == Some(crate::GENERATOR),
         || "asset.generator".into(),
     )?;
     ensure(doc.extensions_required().next().is_none(), || {

@@ -698,7 +698,7 @@ fn radiosity_lightmap(
     // Progress in thousandths of the way, in log residual, to the tolerance.
     let stage = progress.stage("radiosity", 1000);
     let solution = crate::radiosity::solve(scene, &settings, &stage.fraction())
-        .map_err(|e| Error::input(&scene.source, format!("radiosity: {e}")))?;
+        .map_err(|e| Error::setting("--solver", format!("cannot solve this scene: {e}")))?;
     progress.finish(stage);
     let stage = progress.stage("rad. map", layout.covered_count() as u64);
     let counter = stage.counter();

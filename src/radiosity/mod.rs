@@ -168,8 +168,9 @@ impl Default for RadiositySettings {
 #[derive(Debug, thiserror::Error)]
 pub enum RadiosityError {
     #[error(
-        "{patches} patches is too many for the explicit-matrix {solver:?} solver (at most \
-         {limit}: the matrix takes 4n² bytes); use Solver::Shooting or a larger patch_size"
+        "{patches} patches is too many for the explicit-matrix {} solver (at most {limit}: the \
+         matrix takes 4n² bytes); use the shooting solver or a larger patch size",
+        solver.name()
     )]
     MatrixTooLarge {
         patches: usize,

@@ -128,6 +128,22 @@ struct Drawn {
     transform: Mat4,
 }
 
+/// What the node hierarchy holds.
+struct Nodes {
+    drawn: Vec<Drawn>,
+    lights: Vec<Light>,
+    cameras: Vec<Camera>,
+}
+
+/// The drawn primitives' instances and their triangles in world space (m).
+struct WorldTriangles {
+    instances: Vec<Instance>,
+    triangles: Vec<Triangle>,
+    /// Per triangle, its instance.
+    triangle_instance: Vec<u32>,
+    bounds: Aabb,
+}
+
 impl Loader<'_> {
     fn bad(&self, m: String) -> Error {
         Error::input(self.path, m)
@@ -206,9 +222,64 @@ impl Loader<'_> {
         })
     }
 
+    /// The scene, in named steps: the node hierarchy, the primitives it draws, their
+    /// instances in world space, and the emissive triangles as area lights.
     fn run(mut self) -> Result<Scene> {
         let materials = self.materials()?;
-        // Walk the node hierarchy of the default scene (or every root when there is none).
+        let Nodes {
+            drawn,
+            mut lights,
+            cameras,
+        } = self.nodes()?;
+        let (primitives, primitive_ids) = self.drawn_primitives(&drawn)?;
+        let world = self.world_triangles(&drawn, &primitives, &primitive_ids)?;
+        lights.extend(self.area_lights(&world, &primitives, &materials));
+        let WorldTriangles {
+            instances,
+            triangles,
+            triangle_instance,
+            bounds,
+        } = world;
+        if lights.is_empty() {
+            self.warnings
+                .push("the scene has no light (no punctual light, no emissive material)".into());
+        }
+        if self.stats.degenerate_triangles > 0 {
+            self.warnings.push(format!(
+                "{} degenerate (zero-area) triangles skipped",
+                self.stats.degenerate_triangles
+            ));
+        }
+        let has_cutouts = materials
+            .iter()
+            .any(|m| matches!(m.alpha_mode, AlphaMode::Mask { .. }));
+        let bvh = Bvh::build(&triangles);
+        Ok(Scene {
+            name: self
+                .path
+                .file_stem()
+                .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned()),
+            source: self.path.to_path_buf(),
+            primitives,
+            instances,
+            triangles,
+            triangle_instance,
+            materials,
+            textures: self.textures,
+            area_lights: Scene::build_area_sampler(&lights, BoundingSphere::around(&bounds)),
+            lights,
+            cameras,
+            bounds,
+            bvh,
+            has_cutouts,
+            stats: self.stats,
+            warnings: self.warnings,
+        })
+    }
+
+    /// Walks the node hierarchy of the default scene (or every root when there is none): the
+    /// meshes drawn with their world transforms, the punctual lights and the cameras.
+    fn nodes(&mut self) -> Result<Nodes> {
         let roots: Vec<gltf::Node> = match self.doc.default_scene().or(self.doc.scenes().next()) {
             Some(s) => s.nodes().collect(),
             None => {
@@ -247,43 +318,68 @@ impl Loader<'_> {
                 lights.push(self.punctual_light(&light, world)?);
             }
             if let Some(camera) = node.camera() {
-                match camera.projection() {
-                    gltf::camera::Projection::Perspective(p) => {
-                        let at = format!("cameras[{}].perspective", camera.index());
-                        let yfov = self.factor(&|| format!("{at}.yfov"), p.yfov(), 1e-4..=3.1)?;
-                        let aspect = match p.aspect_ratio() {
-                            Some(a) => {
-                                Some(self.factor(&|| format!("{at}.aspectRatio"), a, 1e-4..=1e4)?)
-                            }
-                            None => None,
-                        };
-                        cameras.push(Camera {
-                            name: camera.name().or(node.name()).map_or_else(
-                                || format!("camera #{}", camera.index()),
-                                String::from,
-                            ),
-                            position: world.transform_point3(Vec3::ZERO),
-                            forward: world.transform_vector3(-Vec3::Z).normalize(),
-                            up: world.transform_vector3(Vec3::Y).normalize(),
-                            yfov,
-                            aspect,
-                        })
-                    }
-                    gltf::camera::Projection::Orthographic(_) => self.warnings.push(format!(
-                        "{}: orthographic camera skipped (kiln renders perspective cameras)",
-                        node_name(&node)
-                    )),
+                if let Some(camera) = self.camera(&camera, &node, world)? {
+                    cameras.push(camera);
                 }
             }
             for child in node.children().collect::<Vec<_>>().into_iter().rev() {
                 stack.push((child, world));
             }
         }
+        Ok(Nodes {
+            drawn,
+            lights,
+            cameras,
+        })
+    }
 
-        // Primitives, each loaded once however many nodes draw it.
+    /// The perspective camera `camera` of `node` at `world`; `None`, with a warning, for an
+    /// orthographic one.
+    fn camera(
+        &mut self,
+        camera: &gltf::Camera,
+        node: &gltf::Node,
+        world: Mat4,
+    ) -> Result<Option<Camera>> {
+        match camera.projection() {
+            gltf::camera::Projection::Perspective(p) => {
+                let at = format!("cameras[{}].perspective", camera.index());
+                let yfov = self.factor(&|| format!("{at}.yfov"), p.yfov(), 1e-4..=3.1)?;
+                let aspect = match p.aspect_ratio() {
+                    Some(a) => Some(self.factor(&|| format!("{at}.aspectRatio"), a, 1e-4..=1e4)?),
+                    None => None,
+                };
+                Ok(Some(Camera {
+                    name: camera
+                        .name()
+                        .or(node.name())
+                        .map_or_else(|| format!("camera #{}", camera.index()), String::from),
+                    position: world.transform_point3(Vec3::ZERO),
+                    forward: world.transform_vector3(-Vec3::Z).normalize(),
+                    up: world.transform_vector3(Vec3::Y).normalize(),
+                    yfov,
+                    aspect,
+                }))
+            }
+            gltf::camera::Projection::Orthographic(_) => {
+                self.warnings.push(format!(
+                    "{}: orthographic camera skipped (kiln renders perspective cameras)",
+                    node_name(node)
+                ));
+                Ok(None)
+            }
+        }
+    }
+
+    /// The primitives of the drawn meshes, each loaded once however many nodes draw it, and
+    /// per mesh index the ids of its primitives.
+    fn drawn_primitives(
+        &mut self,
+        drawn: &[Drawn],
+    ) -> Result<(Vec<Primitive>, HashMap<usize, Vec<u32>>)> {
         let mut primitives: Vec<Primitive> = Vec::new();
         let mut primitive_ids: HashMap<usize, Vec<u32>> = HashMap::new();
-        for d in &drawn {
+        for d in drawn {
             if primitive_ids.contains_key(&d.mesh) {
                 continue;
             }
@@ -297,13 +393,22 @@ impl Loader<'_> {
             }
             primitive_ids.insert(d.mesh, ids);
         }
+        Ok((primitives, primitive_ids))
+    }
 
-        // Instances and world triangles.
+    /// Every drawn primitive as an instance, and its triangles in world space (winding kept
+    /// for mirroring transforms).
+    fn world_triangles(
+        &self,
+        drawn: &[Drawn],
+        primitives: &[Primitive],
+        primitive_ids: &HashMap<usize, Vec<u32>>,
+    ) -> Result<WorldTriangles> {
         let mut instances = Vec::new();
         let mut triangles = Vec::new();
         let mut triangle_instance = Vec::new();
         let mut bounds = Aabb::EMPTY;
-        for d in &drawn {
+        for d in drawn {
             let mirrored = d.transform.determinant() < 0.0;
             let normal_matrix = Mat3::from_mat4(d.transform).inverse().transpose();
             for &pid in &primitive_ids[&d.mesh] {
@@ -342,10 +447,24 @@ impl Loader<'_> {
                 triangles.len()
             )));
         }
+        Ok(WorldTriangles {
+            instances,
+            triangles,
+            triangle_instance,
+            bounds,
+        })
+    }
 
-        // Emissive triangles become area lights.
-        for (id, tri) in triangles.iter().enumerate() {
-            let inst = &instances[triangle_instance[id] as usize];
+    /// The emissive triangles of `world` as area lights.
+    fn area_lights(
+        &self,
+        world: &WorldTriangles,
+        primitives: &[Primitive],
+        materials: &[Material],
+    ) -> Vec<Light> {
+        let mut lights = Vec::new();
+        for (id, tri) in world.triangles.iter().enumerate() {
+            let inst = &world.instances[world.triangle_instance[id] as usize];
             let prim = &primitives[inst.primitive as usize];
             let m: &Material = &materials[prim.material as usize];
             if !m.is_emissive() || tri.area() <= 0.0 {
@@ -378,41 +497,7 @@ impl Loader<'_> {
                 two_sided: m.double_sided,
             }));
         }
-        if lights.is_empty() {
-            self.warnings
-                .push("the scene has no light (no punctual light, no emissive material)".into());
-        }
-        if self.stats.degenerate_triangles > 0 {
-            self.warnings.push(format!(
-                "{} degenerate (zero-area) triangles skipped",
-                self.stats.degenerate_triangles
-            ));
-        }
-        let has_cutouts = materials
-            .iter()
-            .any(|m| matches!(m.alpha_mode, AlphaMode::Mask { .. }));
-        let bvh = Bvh::build(&triangles);
-        Ok(Scene {
-            name: self
-                .path
-                .file_stem()
-                .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned()),
-            source: self.path.to_path_buf(),
-            primitives,
-            instances,
-            triangles,
-            triangle_instance,
-            materials,
-            textures: self.textures,
-            area_lights: Scene::build_area_sampler(&lights, BoundingSphere::around(&bounds)),
-            lights,
-            cameras,
-            bounds,
-            bvh,
-            has_cutouts,
-            stats: self.stats,
-            warnings: self.warnings,
-        })
+        lights
     }
 
     fn texture(

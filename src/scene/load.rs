@@ -135,6 +135,13 @@ struct Nodes {
     cameras: Vec<Camera>,
 }
 
+/// The primitives of the drawn meshes.
+struct DrawnPrimitives {
+    primitives: Vec<Primitive>,
+    /// Per glTF mesh index, the ids of its primitives in `primitives`.
+    of_mesh: HashMap<usize, Vec<u32>>,
+}
+
 /// The drawn primitives' instances and their triangles in world space (m).
 struct WorldTriangles {
     instances: Vec<Instance>,
@@ -231,8 +238,11 @@ impl Loader<'_> {
             mut lights,
             cameras,
         } = self.nodes()?;
-        let (primitives, primitive_ids) = self.drawn_primitives(&drawn)?;
-        let world = self.world_triangles(&drawn, &primitives, &primitive_ids)?;
+        let DrawnPrimitives {
+            primitives,
+            of_mesh,
+        } = self.drawn_primitives(&drawn)?;
+        let world = self.world_triangles(&drawn, &primitives, &of_mesh)?;
         lights.extend(self.area_lights(&world, &primitives, &materials));
         let WorldTriangles {
             instances,
@@ -373,10 +383,7 @@ impl Loader<'_> {
 
     /// The primitives of the drawn meshes, each loaded once however many nodes draw it, and
     /// per mesh index the ids of its primitives.
-    fn drawn_primitives(
-        &mut self,
-        drawn: &[Drawn],
-    ) -> Result<(Vec<Primitive>, HashMap<usize, Vec<u32>>)> {
+    fn drawn_primitives(&mut self, drawn: &[Drawn]) -> Result<DrawnPrimitives> {
         let mut primitives: Vec<Primitive> = Vec::new();
         let mut primitive_ids: HashMap<usize, Vec<u32>> = HashMap::new();
         for d in drawn {
@@ -393,7 +400,10 @@ impl Loader<'_> {
             }
             primitive_ids.insert(d.mesh, ids);
         }
-        Ok((primitives, primitive_ids))
+        Ok(DrawnPrimitives {
+            primitives,
+            of_mesh: primitive_ids,
+        })
     }
 
     /// Every drawn primitive as an instance, and its triangles in world space (winding kept

@@ -130,6 +130,8 @@ struct RenderReport<'a> {
     png_exposure: f32,
     /// `--exposure`, in stops on top of the automatic exposure.
     png_exposure_stops: f32,
+    /// Pixels written black because their radiance was not finite.
+    non_finite_pixels: usize,
     stats: RenderStats,
 }
 
@@ -220,10 +222,27 @@ pub fn run_render(opts: &RenderOptions, progress: &mut Progress) -> Result<Vec<P
     if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
     }
+    // The last guard, as for the light maps: no output file holds NaN or Inf.
+    let non_finite_pixels = image.pixels.iter().filter(|c| !c.is_finite()).count();
+    if non_finite_pixels > 0 {
+        progress.note(&format!(
+            "warning: {non_finite_pixels} pixels had non-finite radiance; written as black"
+        ));
+    }
     let rgba = RgbaImage {
         width: image.width,
         height: image.height,
-        pixels: image.pixels.iter().map(|c| [c.r, c.g, c.b, 1.0]).collect(),
+        pixels: image
+            .pixels
+            .iter()
+            .map(|c| {
+                if c.is_finite() {
+                    [c.r, c.g, c.b, 1.0]
+                } else {
+                    [0.0, 0.0, 0.0, 1.0]
+                }
+            })
+            .collect(),
     };
     output::write_exr(&exr, &rgba).map_err(|e| Error::output(&exr, e))?;
     let exposure = output::auto_exposure(&rgba) * opts.exposure_stops.exp2();
@@ -238,6 +257,7 @@ pub fn run_render(opts: &RenderOptions, progress: &mut Progress) -> Result<Vec<P
         seed: opts.seed,
         png_exposure: exposure,
         png_exposure_stops: opts.exposure_stops,
+        non_finite_pixels,
         stats: image.stats,
     };
     output::write_report(&report, &account).map_err(|e| Error::output(&report, e))?;

@@ -46,7 +46,6 @@ impl ClippedPolygon {
 /// clipped by up to six planes, a quad by five).
 pub fn clip_polygon(p: DVec3, clip: &[DVec3], polygon: &[DVec3]) -> Option<ClippedPolygon> {
     let mut a = [DVec3::ZERO; MAX_CLIPPED];
-    let mut b = [DVec3::ZERO; MAX_CLIPPED];
     let mut count = polygon.len();
     debug_assert!(
         count + clip.len() <= MAX_CLIPPED,
@@ -56,21 +55,26 @@ pub fn clip_polygon(p: DVec3, clip: &[DVec3], polygon: &[DVec3]) -> Option<Clipp
         a[k] = *v - p;
     }
     for c in clip {
-        let mut m = 0;
-        for k in 0..count {
-            let (u, v) = (a[k], a[(k + 1) % count]);
-            let (du, dv) = (u.dot(*c), v.dot(*c));
-            if du >= 0.0 {
-                b[m] = u;
-                m += 1;
+        // A plane that no vertex lies below leaves the polygon as it is (the common case: an
+        // emitter wholly above the receiver's horizon).
+        if !a[..count].iter().all(|v| v.dot(*c) >= 0.0) {
+            let mut b = [DVec3::ZERO; MAX_CLIPPED];
+            let mut m = 0;
+            for k in 0..count {
+                let (u, v) = (a[k], a[if k + 1 == count { 0 } else { k + 1 }]);
+                let (du, dv) = (u.dot(*c), v.dot(*c));
+                if du >= 0.0 {
+                    b[m] = u;
+                    m += 1;
+                }
+                if (du >= 0.0) != (dv >= 0.0) {
+                    b[m] = u + (v - u) * (du / (du - dv));
+                    m += 1;
+                }
             }
-            if (du >= 0.0) != (dv >= 0.0) {
-                b[m] = u + (v - u) * (du / (du - dv));
-                m += 1;
-            }
+            a = b;
+            count = m;
         }
-        std::mem::swap(&mut a, &mut b);
-        count = m;
         if count < 3 {
             return None;
         }

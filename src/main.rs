@@ -73,7 +73,7 @@ cli_enum! {
         Lightmap,
         /// Photon-map final gathering at render time, no light map.
         Gather,
-        /// Unbiased path tracing (the reference).
+        /// Path tracing (the reference).
         Path,
         /// Direct and specular light only.
         None,

@@ -121,8 +121,6 @@ pub struct IncidentSample {
     /// Irradiance per unit receiver cosine, divided by the sample pdf (W/m²): the receiver's
     /// irradiance estimate is `contribution · cos θ_receiver` when the shadow ray is clear.
     pub contribution: Rgb,
-    /// Solid-angle pdf of the sample (0 for delta lights), for MIS.
-    pub pdf: f32,
 }
 
 /// The glTF spot falloff t², with
@@ -268,7 +266,6 @@ impl Light {
                     light_normal: Vec3::ZERO,
                     position_error: Vec3::ZERO,
                     contribution: *irradiance,
-                    pdf: 0.0,
                 })
             }
             Light::Area(a) => {
@@ -296,7 +293,6 @@ impl Light {
                     light_normal: a.normal,
                     position_error: sp.error,
                     contribution: a.radiance_at(textures, b1, b2) / pdf,
-                    pdf,
                 })
             }
         }
@@ -335,7 +331,6 @@ impl Light {
             light_normal: a.normal,
             position_error: sp.error,
             contribution: a.radiance_at(textures, b1, b2) * solid_angle,
-            pdf: 1.0 / solid_angle,
         })
     }
 
@@ -367,6 +362,5 @@ fn punctual_incident(p: Vec3, position: Vec3, intensity: Rgb) -> Option<Incident
         light_normal: Vec3::ZERO,
         position_error: Vec3::ZERO,
         contribution: intensity / dist2,
-        pdf: 0.0,
     })
 }

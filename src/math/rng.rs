@@ -62,4 +62,9 @@ impl Rng {
     pub fn next_vec2(&mut self) -> Vec2 {
         Vec2::new(self.next_f32(), self.next_f32())
     }
+
+    /// Three uniforms in [0, 1), drawn in order (a shift of [`super::sampling::r3`]).
+    pub fn next_f32x3(&mut self) -> [f32; 3] {
+        [self.next_f32(), self.next_f32(), self.next_f32()]
+    }
 }

@@ -95,14 +95,6 @@ pub struct Irradiances {
 /// and a block's lowest texel rows, which see that floor at grazing range, came out bright.
 const SHORT_RAY_FRACTION: f32 = 0.5;
 
-/// One shadow ray, unbiased (its pieces are chosen in proportion to their analytic
-/// unshadowed irradiance), for the light at a short gather ray's hit.
-const SHORT_RAY_DIRECT: DirectSampling = DirectSampling {
-    shadow_rays: 1,
-    max_shadow_rays: 1,
-    target_error: 1.0,
-};
-
 impl PrecomputedIrradiance {
     /// Estimates the total irradiance (all paths) at every `every`-th photon of `global`, in
     /// parallel; `progress` gets the fraction done (0 to 1) as chunks of sites finish.
@@ -312,13 +304,16 @@ impl PhotonMaps {
                 let photons = self.irradiance_at(hit.position.p, n_side);
                 let e = if hit.t < SHORT_RAY_FRACTION * self.global_estimate.max_radius {
                     photons.indirect
-                        + scene.direct_irradiance(
-                            &hit.position,
-                            n_side,
-                            ns_side,
-                            &SHORT_RAY_DIRECT,
-                            rng,
-                        )
+                        + scene
+                            .direct_irradiance(
+                                &hit.position,
+                                n_side,
+                                ns_side,
+                                &DirectSampling::ONE_RAY,
+                                None,
+                                rng,
+                            )
+                            .irradiance
                 } else {
                     photons.all
                 };

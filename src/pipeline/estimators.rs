@@ -44,13 +44,16 @@ pub struct PhotonEstimator<'a> {
 
 impl IrradianceEstimator for PhotonEstimator<'_> {
     fn direct(&self, s: &TexelSample, rng: &mut Rng) -> Rgb {
-        self.scene.direct_irradiance(
-            &sample_position(s),
-            s.geometric_normal,
-            s.normal,
-            &self.direct,
-            rng,
-        )
+        self.scene
+            .direct_irradiance(
+                &sample_position(s),
+                s.geometric_normal,
+                s.normal,
+                &self.direct,
+                None,
+                rng,
+            )
+            .irradiance
     }
 
     fn sharp_indirect(&self, s: &TexelSample, _rng: &mut Rng) -> Rgb {

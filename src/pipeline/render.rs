@@ -21,7 +21,7 @@ pub enum RenderIndirect {
     Lightmap,
     /// Photon-map final gathering at render time, no light map.
     Gather,
-    /// Unbiased path tracing (the reference).
+    /// Path tracing (the reference).
     Path,
     /// Direct and specular light only.
     None,

@@ -30,13 +30,16 @@ pub fn punctual_irradiance(scene: &Scene, patches: &PatchSet, samples: u32, seed
                     Side::Front => (hit.geometric_normal, hit.shading_normal),
                     Side::Back => (-hit.geometric_normal, -hit.shading_normal),
                 };
-                sum += scene.direct_irradiance(
-                    &hit.position,
-                    ng,
-                    ns,
-                    &crate::scene::DirectSampling::PUNCTUAL_ONLY,
-                    &mut rng,
-                );
+                sum += scene
+                    .direct_irradiance(
+                        &hit.position,
+                        ng,
+                        ns,
+                        &crate::scene::DirectSampling::PUNCTUAL_ONLY,
+                        None,
+                        &mut rng,
+                    )
+                    .irradiance;
             }
             sum / samples as f32
         })

@@ -3,10 +3,9 @@
 
 use super::{IndirectIrradiance, IndirectMode};
 use crate::geometry::Ray;
-use crate::light::{BoundingSphere, IncidentSample, Light};
 use crate::material::{fresnel_dielectric, reflect, refract, Bsdf, Transport};
 use crate::math::{Rgb, Rng};
-use crate::scene::{Scene, SurfaceHit};
+use crate::scene::{DirectSampling, Scene, SurfaceHit};
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;
 
@@ -17,15 +16,19 @@ const SPLIT_DEPTH: u32 = 3;
 /// Russian roulette starts on rays leaving hits at this depth or deeper.
 const ROULETTE_DEPTH: u32 = 3;
 
-/// How the ray being traced was generated, which decides how much of the emission it finds
-/// is counted.
+/// Area-light sampling at each diffuse hit: one shadow ray, since a pixel averages many
+/// paths (the estimate is exact wherever the hit is fully lit or fully shadowed).
+const DIRECT: DirectSampling = DirectSampling::ONE_RAY;
+
+/// How the ray being traced was generated, which decides whether the emission it finds is
+/// counted.
 #[derive(Clone, Copy, Debug)]
 enum Arrival {
-    /// A camera ray or a specular ray: emission counts in full (no shadow ray could reach it).
+    /// A camera ray or a specular ray: emission counts (no shadow ray could reach it).
     Specular,
-    /// A sampled diffuse bounce with this solid-angle pdf: the emission it finds is
-    /// MIS-weighted against the shadow ray that sampled the same light.
-    Diffuse { pdf: f32 },
+    /// A diffuse bounce: emission does not count, since the shadow rays of the hit it left
+    /// hold all the light arriving there straight from the lights.
+    Diffuse,
 }
 
 /// The state of a path at a hit.
@@ -36,10 +39,10 @@ struct PathState {
     /// Product of the weights along the path so far, for Russian roulette.
     throughput: Rgb,
     arrival: Arrival,
-    /// The pixel's stratified sample for choosing a point on an area light, while the path
-    /// has been specular so far (the hits of one pixel's paths are then close together);
-    /// `None` after a diffuse bounce, where the samples come from the path's random stream.
-    light_u: Option<Vec2>,
+    /// The pixel's stratified shift of the area-light samples, while the path has been
+    /// specular so far (the hits of one pixel's paths are then close together); `None` after
+    /// a diffuse bounce, where the shift comes from the path's random stream.
+    light_shift: Option<[f32; 3]>,
 }
 
 /// The light-transport estimator shared by every [`IndirectMode`].
@@ -47,46 +50,29 @@ pub struct Integrator<'a> {
     scene: &'a Scene,
     indirect: IndirectMode<'a>,
     max_depth: u32,
-    sphere: BoundingSphere,
-    /// The punctual and directional lights: every diffuse hit sends a shadow ray to each.
-    delta_lights: Vec<&'a Light>,
-    /// For each triangle, the area-measure pdf (1/m²) with which next-event estimation picks a
-    /// point on it: pmf of its light over its area, 0 for triangles that do not emit.
-    light_area_pdf: Vec<f32>,
 }
 
 impl<'a> Integrator<'a> {
     /// An integrator for `scene` with indirect light from `indirect` and at most `max_depth`
     /// scattering events per path.
     pub fn new(scene: &'a Scene, indirect: IndirectMode<'a>, max_depth: u32) -> Integrator<'a> {
-        let mut light_area_pdf = vec![0.0; scene.triangles.len()];
-        if let Some(sampler) = &scene.area_lights {
-            for (k, &id) in sampler.lights.iter().enumerate() {
-                if let Light::Area(a) = &scene.lights[id as usize] {
-                    light_area_pdf[a.triangle_id as usize] = sampler.distribution.pmf(k) / a.area;
-                }
-            }
-        }
         Integrator {
             scene,
             indirect,
             max_depth,
-            sphere: scene.bounding_sphere(),
-            delta_lights: scene.lights.iter().filter(|l| l.is_delta()).collect(),
-            light_area_pdf,
         }
     }
 
     /// Radiance in W/(m²·sr) arriving at `ray.origin` from direction −`ray.dir` (`ray.dir`
-    /// unit), one sample of the estimator drawn from `rng` and from `light_u`, a uniform
-    /// sample in [0,1)² for the area-light shadow rays of the hits reached by specular paths
-    /// (stratified over a pixel's samples by the caller). Adds the rays it traces to `rays`.
-    pub fn radiance(&self, ray: &Ray, light_u: Vec2, rng: &mut Rng, rays: &mut u64) -> Rgb {
+    /// unit), one sample of the estimator drawn from `rng` and from `light_shift`, the shift
+    /// in [0,1)³ of the area-light samples at the hits reached by specular paths (stratified
+    /// over a pixel's samples by the caller). Adds the rays it traces to `rays`.
+    pub fn radiance(&self, ray: &Ray, light_shift: [f32; 3], rng: &mut Rng, rays: &mut u64) -> Rgb {
         let camera = PathState {
             depth: 0,
             throughput: Rgb::WHITE,
             arrival: Arrival::Specular,
-            light_u: Some(light_u),
+            light_shift: Some(light_shift),
         };
         self.trace(ray, camera, rng, rays)
     }
@@ -98,7 +84,10 @@ impl<'a> Integrator<'a> {
             return Rgb::BLACK;
         };
         let wo = -ray.dir;
-        let mut l = self.emission(&hit, wo, path.arrival);
+        let mut l = match path.arrival {
+            Arrival::Specular => self.scene.emitted_radiance(&hit, wo),
+            Arrival::Diffuse => Rgb::BLACK,
+        };
         if path.depth >= self.max_depth {
             return l;
         }
@@ -120,23 +109,6 @@ impl<'a> Integrator<'a> {
             l += self.scatter(&hit, wo, &bsdf, 1.0, split, &path, rng, rays);
         }
         l
-    }
-
-    /// Emitted radiance leaving `hit` towards `wo`, weighted for how the ray arrived.
-    fn emission(&self, hit: &SurfaceHit, wo: Vec3, arrival: Arrival) -> Rgb {
-        let le = self.scene.emitted_radiance(hit, wo);
-        match arrival {
-            _ if le.is_black() => le,
-            Arrival::Specular => le,
-            Arrival::Diffuse { pdf } => {
-                // The pdf with which a shadow ray from the previous hit picks this point, in
-                // solid angle there.
-                let cos_light = wo.dot(hit.geometric_normal).abs();
-                let light_pdf =
-                    self.light_area_pdf[hit.triangle as usize] * hit.t * hit.t / cos_light;
-                le * power_heuristic(pdf, light_pdf)
-            }
-        }
     }
 
     /// Light scattered towards `wo` by one lobe `bsdf` of the material at `hit`, taken with
@@ -168,26 +140,42 @@ impl<'a> Integrator<'a> {
                 let mut l = Rgb::BLACK;
                 if f > 0.0 {
                     let reflected = Rgb::splat(f * weight);
-                    l += self.follow(hit, reflect(wo, n_o), reflected, path, rng, rays);
+                    l += self.follow(
+                        hit,
+                        reflect(wo, n_o),
+                        reflected,
+                        path,
+                        Arrival::Specular,
+                        rng,
+                        rays,
+                    );
                 }
                 if let Some(wi) = refract(wo, n_o, eta) {
                     let transmitted = tint * ((1.0 - f) * weight / (eta * eta));
-                    l += self.follow(hit, wi, transmitted, path, rng, rays);
+                    l += self.follow(hit, wi, transmitted, path, Arrival::Specular, rng, rays);
                 }
                 l
             }
             Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => {
                 let u_lobe = if split { 0.0 } else { rng.next_f32() };
                 match bsdf.sample(ns, wo, Vec2::ZERO, u_lobe, Transport::Radiance) {
-                    Some(s) => self.follow(hit, s.wi, s.weight * weight, path, rng, rays),
+                    Some(s) => self.follow(
+                        hit,
+                        s.wi,
+                        s.weight * weight,
+                        path,
+                        Arrival::Specular,
+                        rng,
+                        rays,
+                    ),
                     None => Rgb::BLACK,
                 }
             }
         }
     }
 
-    /// Light a Lambertian lobe of reflectance `albedo` reflects towards `wo`: shadow rays for
-    /// the direct light, and the indirect light as the mode says.
+    /// Light a Lambertian lobe of reflectance `albedo` reflects towards `wo`: the direct light
+    /// by shadow rays, and the indirect light as the mode says.
     fn diffuse(
         &self,
         hit: &SurfaceHit,
@@ -197,27 +185,34 @@ impl<'a> Integrator<'a> {
         rng: &mut Rng,
         rays: &mut u64,
     ) -> Rgb {
-        let bsdf = Bsdf::Diffuse { albedo };
+        if albedo.is_black() {
+            return Rgb::BLACK;
+        }
         let stored = match self.indirect {
             IndirectMode::Lightmap(map) | IndirectMode::Gather(map) => {
                 self.stored_irradiance(map, hit, wo, rng)
             }
             IndirectMode::Path | IndirectMode::None => None,
         };
+        // The side of the surface that `wo` leaves from receives the light.
+        let side = if wo.dot(hit.geometric_normal) > 0.0 {
+            1.0
+        } else {
+            -1.0
+        };
+        let (ng, ns) = (hit.geometric_normal * side, hit.shading_normal * side);
+        let direct =
+            self.scene
+                .direct_irradiance(&hit.position, ng, ns, &DIRECT, path.light_shift, rng);
+        *rays += direct.shadow_rays as u64;
+        let mut l = albedo * FRAC_1_PI * (direct.irradiance + stored.unwrap_or(Rgb::BLACK));
         // Trace the indirect light where nothing stored provides it (except in None mode).
-        let bounce = stored.is_none() && !matches!(self.indirect, IndirectMode::None);
-        let mut l = self.direct_light(hit, wo, &bsdf, bounce, path.light_u, rng, rays);
-        if let Some(e) = stored {
-            l += albedo * FRAC_1_PI * e;
-        }
-        if bounce {
+        if stored.is_none() && !matches!(self.indirect, IndirectMode::None) {
+            let bsdf = Bsdf::Diffuse { albedo };
             let ns = hit.shading_normal;
             if let Some(s) = bsdf.sample(ns, wo, rng.next_vec2(), 0.0, Transport::Radiance) {
-                if s.wi.dot(hit.geometric_normal) * wo.dot(hit.geometric_normal) > 0.0 {
-                    let next = Arrival::Diffuse {
-                        pdf: bsdf.pdf(ns, wo, s.wi),
-                    };
-                    l += self.follow_as(hit, s.wi, s.weight, path, next, rng, rays);
+                if s.wi.dot(ng) > 0.0 {
+                    l += self.follow(hit, s.wi, s.weight, path, Arrival::Diffuse, rng, rays);
                 }
             }
         }
@@ -247,95 +242,11 @@ impl<'a> Integrator<'a> {
         map.indirect_irradiance(&back, rng)
     }
 
-    /// Direct light reflected by `bsdf` towards `wo`, by shadow rays: one to every punctual
-    /// light, and one to a point on an area light chosen in proportion to power, by
-    /// `light_u` where given, else by `rng`. With `mis` the area-light sample is weighted by
-    /// the power heuristic against sampling `bsdf`.
-    #[allow(clippy::too_many_arguments)]
-    fn direct_light(
-        &self,
-        hit: &SurfaceHit,
-        wo: Vec3,
-        bsdf: &Bsdf,
-        mis: bool,
-        light_u: Option<Vec2>,
-        rng: &mut Rng,
-        rays: &mut u64,
-    ) -> Rgb {
-        let scene = self.scene;
-        let p = hit.position.p;
-        let mut l = Rgb::BLACK;
-        for light in &self.delta_lights {
-            if let Some(s) = light.sample_incident(p, Vec2::ZERO, self.sphere, &scene.textures) {
-                l += self.shadow_ray(hit, wo, bsdf, &s, rays);
-            }
-        }
-        if let Some(sampler) = &scene.area_lights {
-            // One uniform picks the light and, remapped, the point's first coordinate.
-            let u = light_u.unwrap_or_else(|| rng.next_vec2());
-            let (k, u_x) = sampler.distribution.sample(u.x);
-            let pmf = sampler.distribution.pmf(k);
-            let light = &scene.lights[sampler.lights[k] as usize];
-            let u = Vec2::new(u_x, u.y);
-            if let Some(s) = light.sample_incident(p, u, self.sphere, &scene.textures) {
-                let weight = if mis {
-                    let bsdf_pdf = bsdf.pdf(hit.shading_normal, wo, s.wi);
-                    power_heuristic(pmf * s.pdf, bsdf_pdf)
-                } else {
-                    1.0
-                };
-                l += self.shadow_ray(hit, wo, bsdf, &s, rays) * (weight / pmf);
-            }
-        }
-        l
-    }
-
-    /// f·L·cos/pdf of one light sample if its shadow ray is clear, black otherwise.
-    fn shadow_ray(
-        &self,
-        hit: &SurfaceHit,
-        wo: Vec3,
-        bsdf: &Bsdf,
-        s: &IncidentSample,
-        rays: &mut u64,
-    ) -> Rgb {
-        let ng = hit.geometric_normal;
-        if s.wi.dot(ng) * wo.dot(ng) <= 0.0 {
-            return Rgb::BLACK;
-        }
-        let f = bsdf.eval(hit.shading_normal, wo, s.wi);
-        if f.is_black() {
-            return Rgb::BLACK;
-        }
-        *rays += 1;
-        let (ray, t_max) =
-            hit.position
-                .spawn_segment(ng, s.position, s.position_error, s.light_normal);
-        if self.scene.unoccluded(&ray, t_max) {
-            f * s.contribution * s.wi.dot(hit.shading_normal).abs()
-        } else {
-            Rgb::BLACK
-        }
-    }
-
-    /// `factor` × the radiance arriving at `hit` from `wi` along a specular ray.
-    fn follow(
-        &self,
-        hit: &SurfaceHit,
-        wi: Vec3,
-        factor: Rgb,
-        path: &PathState,
-        rng: &mut Rng,
-        rays: &mut u64,
-    ) -> Rgb {
-        self.follow_as(hit, wi, factor, path, Arrival::Specular, rng, rays)
-    }
-
     /// `factor` × the radiance arriving at `hit` from `wi` along a ray of kind `arrival`. From
     /// hits at depth `ROULETTE_DEPTH` on, the ray survives Russian roulette with probability
     /// equal to the path's throughput (its largest channel, at most 1).
     #[allow(clippy::too_many_arguments)]
-    fn follow_as(
+    fn follow(
         &self,
         hit: &SurfaceHit,
         wi: Vec3,
@@ -364,21 +275,11 @@ impl<'a> Integrator<'a> {
             depth: path.depth + 1,
             throughput,
             arrival,
-            light_u: match arrival {
-                Arrival::Specular => path.light_u,
-                Arrival::Diffuse { .. } => None,
+            light_shift: match arrival {
+                Arrival::Specular => path.light_shift,
+                Arrival::Diffuse => None,
             },
         };
         factor * self.trace(&ray, next, rng, rays)
     }
-}
-
-/// The power heuristic (β = 2) weight of a sample drawn with pdf `a` against a second strategy
-/// with pdf `b`.
-fn power_heuristic(a: f32, b: f32) -> f32 {
-    let (a2, b2) = (a * a, b * b);
-    if a2 + b2 == 0.0 {
-        return 0.0;
-    }
-    a2 / (a2 + b2)
 }

@@ -10,14 +10,17 @@
 //! the R2 sequence shifted per pixel; [`PinholeCamera`] turns it into a camera ray, and
 //! [`Integrator::radiance`] returns the radiance arriving along it. The area-light samples of
 //! the hits the camera ray reaches (directly or through mirrors and glass) are stratified the
-//! same way: the pixel's R2 points, shifted and permuted anew. Pixels are the mean of
-//! their samples: linear radiance in W/(m²·sr), for the output stage to tone map.
+//! same way, by the pixel's R3 points, shifted and permuted: a penumbra's visibility is then
+//! sampled evenly over a pixel's samples. Pixels are the mean of their samples: linear
+//! radiance in W/(m²·sr), for the output stage to tone map.
 //!
 //! At every surface hit the integrator ([`integrator`]) adds the emitted radiance and then
 //! scatters by the material's lobes (diffuse, mirror, dielectric), each with its weight:
 //!
-//! - **diffuse**: direct light by explicit *shadow rays* (every punctual light; one area-light
-//!   sample chosen in proportion to power), plus the indirect diffuse light, which depends on
+//! - **diffuse**: direct light by *shadow rays*, from the bake's own routine
+//!   ([`Scene::direct_irradiance`]: punctual lights exactly, area lights as their analytic
+//!   unshadowed irradiance times a visible fraction estimated from one shadow ray, so a fully
+//!   lit or fully shadowed hit carries no noise), plus the indirect diffuse light, which depends on
 //!   the [`IndirectMode`]: read from a light map or a photon final gather through
 //!   [`IndirectIrradiance`] (outgoing radiance albedo·E/π, and the path ends there), traced by
 //!   a further diffuse bounce (the path tracer, [`IndirectMode::Path`], and the fallback where
@@ -26,11 +29,13 @@
 //! - **dielectric**: the Fresnel-weighted *reflected and transmitted rays*, both traced at the
 //!   first few levels and one of them chosen by its Fresnel weight deeper down.
 //!
-//! Where a diffuse bounce is traced, next-event estimation and the bounce are combined by
-//! multiple importance sampling (power heuristic), so the path tracer is unbiased and is the
-//! reference the light-mapped renders are compared with. All four modes share the code for
-//! camera rays, shadow rays and specular rays; they differ only in what a diffuse hit does
-//! after its shadow rays.
+//! Where a diffuse bounce is traced, the emission it finds is not counted: the hit's shadow
+//! rays already hold all the light arriving straight from the lights, so every light path is
+//! counted once, and the path tracer is the reference the light-mapped renders are compared
+//! with. (It shares the direct light's estimator with the bake: consistent, with the ratio
+//! estimator's bias confined to penumbrae, see [`crate::scene`]'s direct-light notes.) All four
+//! modes share the code for camera rays, shadow rays and specular rays; they differ only in
+//! what a diffuse hit does after its shadow rays.
 //!
 //! Caustics (light reaching a diffuse surface through mirrors or glass) are part of the baked
 //! indirect irradiance. The explicit rays cannot count them a second time: glass blocks shadow
@@ -68,7 +73,8 @@ pub enum IndirectMode<'a> {
     Lightmap(&'a dyn IndirectIrradiance),
     /// A photon final gather at render time, through the same trait; no further diffuse bounce.
     Gather(&'a dyn IndirectIrradiance),
-    /// Traced: an unbiased path tracer with next-event estimation, MIS and Russian roulette.
+    /// Traced: a path tracer with the bake's direct light at every diffuse hit and Russian
+    /// roulette.
     Path,
     /// Left out: direct light and specular paths only (Whitted-style ray tracing).
     None,
@@ -254,15 +260,16 @@ fn render_pixel(
         Domain::Pixel,
         sample_stream(pixel, SHIFT_STREAM),
     );
-    let (film_shift, light_shift) = (shifts.next_vec2(), shifts.next_vec2());
+    let film_shift = shifts.next_vec2();
+    let light_shift = shifts.next_f32x3();
     let light_order = shifts.next_u64() as u32;
     let mut sum = Rgb::BLACK;
     for s in 0..settings.spp {
         let mut rng = Rng::new(settings.seed, Domain::Pixel, sample_stream(pixel, s));
         let film = Vec2::new(x as f32, y as f32) + sampling::r2(s, film_shift);
-        // The pixel's light samples are the same R2 points in another order, so that they
-        // cover the lights evenly without following the film positions.
-        let light = sampling::r2(sampling::permute(s, settings.spp, light_order), light_shift);
+        // The pixel's light samples are R3 points in another order than the film's, so that
+        // they cover the lights evenly without following the film positions.
+        let light = sampling::r3(sampling::permute(s, settings.spp, light_order), light_shift);
         let l = integrator.radiance(&camera.ray(film), light, &mut rng, rays);
         debug_assert!(
             l.is_finite(),

@@ -7,7 +7,10 @@
 //!   closed form gives the *unshadowed* irradiance E_u exactly ([`crate::geometry::lambert`]).
 //!   Shadow rays then only estimate the visible fraction, through the ratio estimator
 //!   E = E_u · Σ V·L·cos/p / Σ L̄·cos/p over the same samples. A fully lit or fully shadowed
-//!   point therefore carries no noise at all; only penumbrae do.
+//!   point therefore carries no noise at all; only penumbrae do. The estimator is consistent,
+//!   not unbiased: in penumbrae it keeps a bias that shrinks with the rays per point and with
+//!   the spread of the cosine over each sampled piece (one ray per point, as the renderer takes,
+//!   moves the Cornell box's penumbrae by 5·10⁻⁴ of their light).
 //! - **Samples go where the light comes from.** The clipped polygons are fanned into
 //!   sub-triangles, each chosen with probability proportional to its own analytic irradiance
 //!   (so among many emitters the ones that matter at this receiver get the rays, not the ones
@@ -26,15 +29,6 @@ use crate::light::{AreaLight, Light, MIN_SPHERICAL_SOLID_ANGLE};
 use crate::math::{sampling, Rgb, Rng};
 use glam::{DVec3, Vec2, Vec3};
 use std::f32::consts::PI;
-
-/// Where the area lights are and how they are chosen.
-#[derive(Clone, Debug)]
-pub struct AreaLightSampler {
-    /// Indices into [`Scene::lights`] of the area lights.
-    pub lights: Vec<u32>,
-    /// Distribution over `lights` proportional to emitted power.
-    pub distribution: sampling::Distribution1D,
-}
 
 /// How the light of area lights is estimated at one receiving point.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -55,6 +49,24 @@ impl DirectSampling {
         max_shadow_rays: 0,
         target_error: 1.0,
     };
+
+    /// One shadow ray to the area lights, for estimates that average many calls (a pixel's
+    /// samples, a final gather's rays): still exact where the point is fully lit or fully
+    /// shadowed, a single visibility sample in penumbrae.
+    pub const ONE_RAY: DirectSampling = DirectSampling {
+        shadow_rays: 1,
+        max_shadow_rays: 1,
+        target_error: 1.0,
+    };
+}
+
+/// Direct light at one receiving point.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DirectLight {
+    /// Irradiance in W/m².
+    pub irradiance: Rgb,
+    /// Shadow rays traced for it.
+    pub shadow_rays: u32,
 }
 
 /// Rounds of shadow rays every point takes before it may stop.
@@ -92,28 +104,30 @@ struct RatioSums {
 }
 
 impl Scene {
-    /// Irradiance in W/m² arriving directly from the lights at `at`, on the side of the
-    /// geometric normal `ng`, with cosines taken against the shading normal `ns`. Area lights
-    /// are estimated as `sampling` says, from `rng`.
+    /// The light arriving directly from the lights at `at`, on the side of the geometric
+    /// normal `ng`, with cosines taken against the shading normal `ns` (pass both flipped for
+    /// the back face). Area lights are estimated as `sampling` says: by the R3 sequence
+    /// shifted by `shift` where given, else by a shift drawn from `rng`.
     pub fn direct_irradiance(
         &self,
         at: &SurfacePosition,
         ng: Vec3,
         ns: Vec3,
         sampling: &DirectSampling,
+        shift: Option<[f32; 3]>,
         rng: &mut Rng,
-    ) -> Rgb {
+    ) -> DirectLight {
         let sphere = self.bounding_sphere();
-        let mut e = Rgb::BLACK;
+        let mut direct = DirectLight::default();
         for light in self.lights.iter().filter(|l| l.is_delta()) {
             if let Some(s) = light.sample_incident(at.p, Vec2::ZERO, sphere, &self.textures) {
-                e += self.shadowed(at, ng, ns, &s);
+                direct.add(self.shadowed(at, ng, ns, &s));
             }
         }
-        if sampling.shadow_rays > 0 && self.area_lights.is_some() {
-            e += self.area_irradiance(at, ng, ns, sampling, rng);
+        if sampling.shadow_rays > 0 && !self.area_lights.is_empty() {
+            direct.add(self.area_irradiance(at, ng, ns, sampling, shift, rng));
         }
-        e
+        direct
     }
 
     /// The analytic, visibility-scaled irradiance from all area lights (see the module notes).
@@ -123,17 +137,19 @@ impl Scene {
         ng: Vec3,
         ns: Vec3,
         sampling: &DirectSampling,
+        shift: Option<[f32; 3]>,
         rng: &mut Rng,
-    ) -> Rgb {
+    ) -> DirectLight {
         let pieces = self.visible_pieces(at.p, ng, ns);
         let unshadowed: Rgb = pieces.iter().map(|p| p.irradiance).sum();
         let weights: Vec<f32> = pieces.iter().map(|p| p.irradiance.luminance()).collect();
         let Some(choice) = sampling::Distribution1D::new(&weights) else {
-            return Rgb::BLACK;
+            return DirectLight::default();
         };
-        let shift = [rng.next_f32(), rng.next_f32(), rng.next_f32()];
+        let shift = shift.unwrap_or_else(|| rng.next_f32x3());
         let mut sums = RatioSums::default();
         let mut rays = 0;
+        let mut traced = 0;
         let mut first_visibility = None;
         let mut mixed = false;
         while rays < sampling.max_shadow_rays.max(sampling.shadow_rays) {
@@ -147,6 +163,7 @@ impl Scene {
                 else {
                     continue;
                 };
+                traced += 1;
                 let visible = term.visible.is_some();
                 mixed |= first_visibility.is_some_and(|v| v != visible);
                 first_visibility.get_or_insert(visible);
@@ -162,19 +179,19 @@ impl Scene {
                 break;
             }
         }
-        sums.ratio() * unshadowed
+        DirectLight {
+            irradiance: sums.ratio() * unshadowed,
+            shadow_rays: traced,
+        }
     }
 
     /// Every area light's polygon clipped to the receiver's hemisphere and fanned into
     /// triangles, each with its unshadowed irradiance at `p`.
     fn visible_pieces(&self, p: Vec3, ng: Vec3, ns: Vec3) -> Vec<Piece> {
         let mut pieces = Vec::new();
-        let Some(sampler) = &self.area_lights else {
-            return pieces;
-        };
         let (pd, ngd, nsd) = (p.as_dvec3(), ng.as_dvec3(), ns.as_dvec3());
         let planes = [ngd, nsd];
-        for &id in &sampler.lights {
+        for &id in &self.area_lights {
             let Light::Area(a) = &self.lights[id as usize] else {
                 continue;
             };
@@ -204,7 +221,8 @@ impl Scene {
     }
 
     /// One shadow-ray sample of `piece` (chosen with probability `pmf`): its unshadowed and,
-    /// when the ray is clear, its visible term of the ratio estimator.
+    /// when the ray is clear, its visible term of the ratio estimator; `None` where the
+    /// sample lies below the horizon and no ray is traced.
     fn piece_sample(
         &self,
         at: &SurfacePosition,
@@ -237,42 +255,36 @@ impl Scene {
         })
     }
 
-    /// One light sample's irradiance at `at` if its shadow ray is clear.
+    /// One light sample's irradiance at `at` if its shadow ray is clear (a shadow ray is
+    /// traced unless the light is below the horizon).
     fn shadowed(
         &self,
         at: &SurfacePosition,
         ng: Vec3,
         ns: Vec3,
         s: &crate::light::IncidentSample,
-    ) -> Rgb {
+    ) -> DirectLight {
         let cos = s.wi.dot(ns);
         if cos <= 0.0 || s.wi.dot(ng) <= 0.0 {
-            return Rgb::BLACK;
+            return DirectLight::default();
         }
         let (ray, t_max) = at.spawn_segment(ng, s.position, s.position_error, s.light_normal);
-        if self.unoccluded(&ray, t_max) {
+        let irradiance = if self.unoccluded(&ray, t_max) {
             s.contribution * cos
         } else {
             Rgb::BLACK
+        };
+        DirectLight {
+            irradiance,
+            shadow_rays: 1,
         }
     }
+}
 
-    /// The sampler for area lights, `None` when the scene has none.
-    pub(crate) fn build_area_sampler(
-        lights: &[Light],
-        sphere: crate::light::BoundingSphere,
-    ) -> Option<AreaLightSampler> {
-        let ids: Vec<u32> = (0..lights.len() as u32)
-            .filter(|&i| !lights[i as usize].is_delta())
-            .collect();
-        let weights: Vec<f32> = ids
-            .iter()
-            .map(|&i| lights[i as usize].power(sphere).average())
-            .collect();
-        Some(AreaLightSampler {
-            distribution: sampling::Distribution1D::new(&weights)?,
-            lights: ids,
-        })
+impl DirectLight {
+    fn add(&mut self, other: DirectLight) {
+        self.irradiance += other.irradiance;
+        self.shadow_rays += other.shadow_rays;
     }
 }
 

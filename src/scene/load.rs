@@ -402,7 +402,9 @@ impl Loader<'_> {
             triangle_instance,
             materials,
             textures: self.textures,
-            area_lights: Scene::build_area_sampler(&lights, bounds.bounding_sphere()),
+            area_lights: (0..lights.len() as u32)
+                .filter(|&i| !lights[i as usize].is_delta())
+                .collect(),
             lights,
             cameras,
             bounds,

@@ -16,7 +16,7 @@ mod load;
 mod summary;
 mod validate;
 
-pub use direct::{AreaLightSampler, DirectSampling};
+pub use direct::{DirectLight, DirectSampling};
 pub use load::{load, srgb_to_linear, LoadStats};
 pub use summary::{LightSummary, MaterialKinds, SceneSummary};
 
@@ -154,8 +154,8 @@ pub struct Scene {
     pub materials: Vec<Material>,
     pub textures: Vec<Texture>,
     pub lights: Vec<Light>,
-    /// Power-proportional sampling of the emissive triangles, if any.
-    pub area_lights: Option<AreaLightSampler>,
+    /// Indices into `lights` of the area lights (the emissive triangles).
+    pub area_lights: Vec<u32>,
     pub cameras: Vec<Camera>,
     pub bounds: Aabb,
     pub bvh: Bvh,

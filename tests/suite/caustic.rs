@@ -85,7 +85,7 @@ fn floor_power(
             let mut rays = 0;
             for s in 0..spp {
                 let mut rng = Rng::new(11, Domain::Pixel, (probe << 24) | s as u64);
-                let l = integrator.radiance(&ray, rng.next_vec2(), &mut rng, &mut rays);
+                let l = integrator.radiance(&ray, rng.next_f32x3(), &mut rng, &mut rays);
                 let e = std::f64::consts::PI / 3.0
                     * (l.r / albedo.r + l.g / albedo.g + l.b / albedo.b) as f64;
                 sum += e;

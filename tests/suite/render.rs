@@ -195,7 +195,7 @@ fn a_point_light_over_a_diffuse_plane_matches_the_closed_form() {
             let ray = pinhole.ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5));
             let mut rng = Rng::new(1, Domain::Test, (y * size + x) as u64);
             let mut rays = 0;
-            let l = integrator.radiance(&ray, Vec2::ZERO, &mut rng, &mut rays);
+            let l = integrator.radiance(&ray, [0.0; 3], &mut rng, &mut rays);
             assert_eq!(rays, 2, "one camera ray, one shadow ray");
             let t = -ray.origin.y / ray.dir.y;
             let want = point_light_radiance(albedo, intensity, light, ray.at(t));
@@ -457,18 +457,13 @@ fn shadow_ray_geometry_keeps_off_the_surface() {
     let origin = Vec3::new(0.05, 1.0, 0.0);
     let ray = kiln::geometry::Ray::new(origin, (p - origin).normalize());
     let mut rays = 0;
-    let l = integrator.radiance(
-        &ray,
-        Vec2::ZERO,
-        &mut Rng::new(3, Domain::Test, 0),
-        &mut rays,
-    );
+    let l = integrator.radiance(&ray, [0.0; 3], &mut Rng::new(3, Domain::Test, 0), &mut rays);
     let want = point_light_radiance(albedo, intensity, light, p);
     assert!((l - want).max_component().abs() < 1e-4 * want.max_component());
     let below = kiln::geometry::Ray::new(Vec3::new(0.05, -1.0, 0.0), Vec3::Y);
     let l = integrator.radiance(
         &below,
-        Vec2::ZERO,
+        [0.0; 3],
         &mut Rng::new(3, Domain::Test, 1),
         &mut rays,
     );

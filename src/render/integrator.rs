@@ -45,6 +45,13 @@ struct PathState {
     light_shift: Option<[f32; 3]>,
 }
 
+/// What every ray of one estimate shares: the random stream it draws from, and the count of
+/// rays traced.
+struct PathContext<'r> {
+    rng: &'r mut Rng,
+    rays: &'r mut u64,
+}
+
 /// The light-transport estimator shared by every [`IndirectMode`].
 pub struct Integrator<'a> {
     scene: &'a Scene,
@@ -74,12 +81,12 @@ impl<'a> Integrator<'a> {
             arrival: Arrival::Specular,
             light_shift: Some(light_shift),
         };
-        self.trace(ray, camera, rng, rays)
+        self.trace(ray, camera, &mut PathContext { rng, rays })
     }
 
     /// Radiance along `ray`, which arrives as `path` says.
-    fn trace(&self, ray: &Ray, path: PathState, rng: &mut Rng, rays: &mut u64) -> Rgb {
-        *rays += 1;
+    fn trace(&self, ray: &Ray, path: PathState, ctx: &mut PathContext) -> Rgb {
+        *ctx.rays += 1;
         let Some(hit) = self.scene.intersect(ray, f32::INFINITY) else {
             return Rgb::BLACK;
         };
@@ -92,42 +99,39 @@ impl<'a> Integrator<'a> {
             return l;
         }
         let material = self.scene.surface_material(&hit);
-        let split = path.depth < SPLIT_DEPTH;
-        if split {
+        if path.depth < SPLIT_DEPTH {
             // Every lobe with its weight; each lobe's BSDF is the material's choice at the
             // middle of the lobe's interval of [0,1).
             let mut start = 0.0;
             for weight in material.lobe_weights() {
                 if weight > 0.0 {
                     let bsdf = material.choose_bsdf(start + 0.5 * weight);
-                    l += self.scatter(&hit, wo, &bsdf, weight, split, &path, rng, rays);
+                    l += self.scatter(&hit, wo, &bsdf, weight, &path, ctx);
                 }
                 start += weight;
             }
         } else {
-            let bsdf = material.choose_bsdf(rng.next_f32());
-            l += self.scatter(&hit, wo, &bsdf, 1.0, split, &path, rng, rays);
+            let bsdf = material.choose_bsdf(ctx.rng.next_f32());
+            l += self.scatter(&hit, wo, &bsdf, 1.0, &path, ctx);
         }
         l
     }
 
     /// Light scattered towards `wo` by one lobe `bsdf` of the material at `hit`, taken with
     /// `weight` (the lobe's weight when lobes are split, 1 when it was chosen at random).
-    #[allow(clippy::too_many_arguments)]
     fn scatter(
         &self,
         hit: &SurfaceHit,
         wo: Vec3,
         bsdf: &Bsdf,
         weight: f32,
-        split: bool,
         path: &PathState,
-        rng: &mut Rng,
-        rays: &mut u64,
+        ctx: &mut PathContext,
     ) -> Rgb {
         let ns = hit.shading_normal;
+        let split = path.depth < SPLIT_DEPTH;
         match *bsdf {
-            Bsdf::Diffuse { albedo } => self.diffuse(hit, wo, albedo * weight, path, rng, rays),
+            Bsdf::Diffuse { albedo } => self.diffuse(hit, wo, albedo * weight, path, ctx),
             Bsdf::Dielectric { ior, tint } if split => {
                 // Both the reflected and the transmitted ray, weighted by Fresnel.
                 let cos_o = ns.dot(wo);
@@ -146,28 +150,21 @@ impl<'a> Integrator<'a> {
                         reflected,
                         path,
                         Arrival::Specular,
-                        rng,
-                        rays,
+                        ctx,
                     );
                 }
                 if let Some(wi) = refract(wo, n_o, eta) {
                     let transmitted = tint * ((1.0 - f) * weight / (eta * eta));
-                    l += self.follow(hit, wi, transmitted, path, Arrival::Specular, rng, rays);
+                    l += self.follow(hit, wi, transmitted, path, Arrival::Specular, ctx);
                 }
                 l
             }
             Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => {
-                let u_lobe = if split { 0.0 } else { rng.next_f32() };
+                let u_lobe = if split { 0.0 } else { ctx.rng.next_f32() };
                 match bsdf.sample(ns, wo, Vec2::ZERO, u_lobe, Transport::Radiance) {
-                    Some(s) => self.follow(
-                        hit,
-                        s.wi,
-                        s.weight * weight,
-                        path,
-                        Arrival::Specular,
-                        rng,
-                        rays,
-                    ),
+                    Some(s) => {
+                        self.follow(hit, s.wi, s.weight * weight, path, Arrival::Specular, ctx)
+                    }
                     None => Rgb::BLACK,
                 }
             }
@@ -182,15 +179,14 @@ impl<'a> Integrator<'a> {
         wo: Vec3,
         albedo: Rgb,
         path: &PathState,
-        rng: &mut Rng,
-        rays: &mut u64,
+        ctx: &mut PathContext,
     ) -> Rgb {
         if albedo.is_black() {
             return Rgb::BLACK;
         }
         let stored = match self.indirect {
             IndirectMode::Lightmap(map) | IndirectMode::Gather(map) => {
-                self.stored_irradiance(map, hit, wo, rng)
+                self.stored_irradiance(map, hit, wo, ctx.rng)
             }
             IndirectMode::Path | IndirectMode::None => None,
         };
@@ -203,16 +199,17 @@ impl<'a> Integrator<'a> {
         let (ng, ns) = (hit.geometric_normal * side, hit.shading_normal * side);
         let direct =
             self.scene
-                .direct_irradiance(&hit.position, ng, ns, &DIRECT, path.light_shift, rng);
-        *rays += direct.shadow_rays as u64;
+                .direct_irradiance(&hit.position, ng, ns, &DIRECT, path.light_shift, ctx.rng);
+        *ctx.rays += direct.shadow_rays as u64;
         let mut l = albedo * FRAC_1_PI * (direct.irradiance + stored.unwrap_or(Rgb::BLACK));
         // Trace the indirect light where nothing stored provides it (except in None mode).
         if stored.is_none() && !matches!(self.indirect, IndirectMode::None) {
             let bsdf = Bsdf::Diffuse { albedo };
             let ns = hit.shading_normal;
-            if let Some(s) = bsdf.sample(ns, wo, rng.next_vec2(), 0.0, Transport::Radiance) {
+            let u = ctx.rng.next_vec2();
+            if let Some(s) = bsdf.sample(ns, wo, u, 0.0, Transport::Radiance) {
                 if s.wi.dot(ng) > 0.0 {
-                    l += self.follow(hit, s.wi, s.weight, path, Arrival::Diffuse, rng, rays);
+                    l += self.follow(hit, s.wi, s.weight, path, Arrival::Diffuse, ctx);
                 }
             }
         }
@@ -245,7 +242,6 @@ impl<'a> Integrator<'a> {
     /// `factor` × the radiance arriving at `hit` from `wi` along a ray of kind `arrival`. From
     /// hits at depth `ROULETTE_DEPTH` on, the ray survives Russian roulette with probability
     /// equal to the path's throughput (its largest channel, at most 1).
-    #[allow(clippy::too_many_arguments)]
     fn follow(
         &self,
         hit: &SurfaceHit,
@@ -253,8 +249,7 @@ impl<'a> Integrator<'a> {
         mut factor: Rgb,
         path: &PathState,
         arrival: Arrival,
-        rng: &mut Rng,
-        rays: &mut u64,
+        ctx: &mut PathContext,
     ) -> Rgb {
         let mut throughput = path.throughput * factor;
         if throughput.is_black() {
@@ -263,7 +258,7 @@ impl<'a> Integrator<'a> {
         if path.depth >= ROULETTE_DEPTH {
             let survive = throughput.max_component();
             if survive < 1.0 {
-                if rng.next_f32() >= survive {
+                if ctx.rng.next_f32() >= survive {
                     return Rgb::BLACK;
                 }
                 throughput = throughput / survive;
@@ -280,6 +275,6 @@ impl<'a> Integrator<'a> {
                 Arrival::Diffuse => None,
             },
         };
-        factor * self.trace(&ray, next, rng, rays)
+        factor * self.trace(&ray, next, ctx)
     }
 }

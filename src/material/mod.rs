@@ -246,6 +246,10 @@ pub struct BsdfSample {
     /// f · |cos θ| / pdf: the factor the carried quantity is multiplied by.
     pub weight: Rgb,
     pub lobe: Lobe,
+    /// Index of refraction on `wi`'s side over that on `wo`'s: `ior` where `wi` enters a
+    /// dielectric, 1/ior where it leaves one, 1 for reflection. Under [`Transport::Radiance`]
+    /// `weight` holds a factor 1/eta², which leaving the dielectric again undoes.
+    pub eta: f32,
 }
 
 impl Bsdf {
@@ -296,12 +300,14 @@ impl Bsdf {
                     wi,
                     weight: albedo,
                     lobe: Lobe::Diffuse,
+                    eta: 1.0,
                 })
             }
             Bsdf::Mirror { reflectance } => Some(BsdfSample {
                 wi: reflect(wo, n_o),
                 weight: reflectance,
                 lobe: Lobe::SpecularReflection,
+                eta: 1.0,
             }),
             Bsdf::Dielectric { ior, tint } => {
                 // Entering when wo is on the side the normal points to.
@@ -313,6 +319,7 @@ impl Bsdf {
                         wi: reflect(wo, n_o),
                         weight: Rgb::WHITE,
                         lobe: Lobe::SpecularReflection,
+                        eta: 1.0,
                     })
                 } else {
                     let wi = refract(wo, n_o, eta)?;
@@ -324,6 +331,7 @@ impl Bsdf {
                         wi,
                         weight: tint * scale,
                         lobe: Lobe::SpecularTransmission,
+                        eta,
                     })
                 }
             }

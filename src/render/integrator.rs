@@ -3,7 +3,7 @@
 
 use super::{IndirectIrradiance, IndirectMode};
 use crate::geometry::Ray;
-use crate::material::{fresnel_dielectric, reflect, refract, Bsdf, Transport};
+use crate::material::{fresnel_dielectric, reflect, refract, Bsdf, BsdfSample, Lobe, Transport};
 use crate::math::{Rgb, Rng};
 use crate::scene::{DirectSampling, Scene, SurfaceHit};
 use glam::{Vec2, Vec3};
@@ -36,8 +36,13 @@ enum Arrival {
 struct PathState {
     /// Scattering events before this hit (0 for the camera ray's hit).
     depth: u32,
-    /// Product of the weights along the path so far, for Russian roulette.
+    /// Product of the weights along the path so far.
     throughput: Rgb,
+    /// Product of eta² over the path's refractions ([`BsdfSample::eta`]): throughput ×
+    /// eta_scale is the throughput without radiance's 1/η² factors, what Russian roulette
+    /// weighs (pbrt-v4's etaScale), so that a path inside glass is not cut for a factor that
+    /// leaving the glass undoes.
+    eta_scale: f32,
     arrival: Arrival,
     /// The pixel's stratified shift of the area-light samples, while the path has been
     /// specular so far (the hits of one pixel's paths are then close together); `None` after
@@ -78,6 +83,7 @@ impl<'a> Integrator<'a> {
         let camera = PathState {
             depth: 0,
             throughput: Rgb::WHITE,
+            eta_scale: 1.0,
             arrival: Arrival::Specular,
             light_shift: Some(light_shift),
         };
@@ -143,19 +149,22 @@ impl<'a> Integrator<'a> {
                 let f = fresnel_dielectric(cos_o.abs(), eta);
                 let mut l = Rgb::BLACK;
                 if f > 0.0 {
-                    let reflected = Rgb::splat(f * weight);
-                    l += self.follow(
-                        hit,
-                        reflect(wo, n_o),
-                        reflected,
-                        path,
-                        Arrival::Specular,
-                        ctx,
-                    );
+                    let reflected = BsdfSample {
+                        wi: reflect(wo, n_o),
+                        weight: Rgb::splat(f * weight),
+                        lobe: Lobe::SpecularReflection,
+                        eta: 1.0,
+                    };
+                    l += self.follow(hit, &reflected, path, ctx);
                 }
                 if let Some(wi) = refract(wo, n_o, eta) {
-                    let transmitted = tint * ((1.0 - f) * weight / (eta * eta));
-                    l += self.follow(hit, wi, transmitted, path, Arrival::Specular, ctx);
+                    let transmitted = BsdfSample {
+                        wi,
+                        weight: tint * ((1.0 - f) * weight / (eta * eta)),
+                        lobe: Lobe::SpecularTransmission,
+                        eta,
+                    };
+                    l += self.follow(hit, &transmitted, path, ctx);
                 }
                 l
             }
@@ -163,7 +172,11 @@ impl<'a> Integrator<'a> {
                 let u_lobe = if split { 0.0 } else { ctx.rng.next_f32() };
                 match bsdf.sample(ns, wo, Vec2::ZERO, u_lobe, Transport::Radiance) {
                     Some(s) => {
-                        self.follow(hit, s.wi, s.weight * weight, path, Arrival::Specular, ctx)
+                        let weighted = BsdfSample {
+                            weight: s.weight * weight,
+                            ..s
+                        };
+                        self.follow(hit, &weighted, path, ctx)
                     }
                     None => Rgb::BLACK,
                 }
@@ -209,7 +222,7 @@ impl<'a> Integrator<'a> {
             let u = ctx.rng.next_vec2();
             if let Some(s) = bsdf.sample(ns, wo, u, 0.0, Transport::Radiance) {
                 if s.wi.dot(ng) > 0.0 {
-                    l += self.follow(hit, s.wi, s.weight, path, Arrival::Diffuse, ctx);
+                    l += self.follow(hit, &s, path, ctx);
                 }
             }
         }
@@ -239,24 +252,25 @@ impl<'a> Integrator<'a> {
         map.indirect_irradiance(&back, rng)
     }
 
-    /// `factor` × the radiance arriving at `hit` from `wi` along a ray of kind `arrival`. From
-    /// hits at depth `ROULETTE_DEPTH` on, the ray survives Russian roulette with probability
-    /// equal to the path's throughput (its largest channel, at most 1).
+    /// `sample.weight` × the radiance arriving at `hit` from `sample.wi`, along a diffuse
+    /// bounce or a specular ray as `sample.lobe` says. From hits at depth `ROULETTE_DEPTH` on,
+    /// the ray survives Russian roulette with probability equal to the path's throughput
+    /// without its 1/η² factors (the largest channel of throughput × eta_scale, at most 1).
     fn follow(
         &self,
         hit: &SurfaceHit,
-        wi: Vec3,
-        mut factor: Rgb,
+        sample: &BsdfSample,
         path: &PathState,
-        arrival: Arrival,
         ctx: &mut PathContext,
     ) -> Rgb {
+        let mut factor = sample.weight;
         let mut throughput = path.throughput * factor;
         if throughput.is_black() {
             return Rgb::BLACK;
         }
+        let eta_scale = path.eta_scale * sample.eta * sample.eta;
         if path.depth >= ROULETTE_DEPTH {
-            let survive = throughput.max_component();
+            let survive = (throughput * eta_scale).max_component();
             if survive < 1.0 {
                 if ctx.rng.next_f32() >= survive {
                     return Rgb::BLACK;
@@ -265,10 +279,15 @@ impl<'a> Integrator<'a> {
                 factor = factor / survive;
             }
         }
-        let ray = hit.position.spawn_ray(hit.geometric_normal, wi);
+        let arrival = match sample.lobe {
+            Lobe::Diffuse => Arrival::Diffuse,
+            Lobe::SpecularReflection | Lobe::SpecularTransmission => Arrival::Specular,
+        };
+        let ray = hit.position.spawn_ray(hit.geometric_normal, sample.wi);
         let next = PathState {
             depth: path.depth + 1,
             throughput,
+            eta_scale,
             arrival,
             light_shift: match arrival {
                 Arrival::Specular => path.light_shift,

@@ -195,6 +195,13 @@ impl Material {
         !self.emission.is_black()
     }
 
+    /// Whether a face of a surface of this material is a front face for light transport (it
+    /// emits, and receives light maps and photons): the face its geometric normal points out
+    /// of (`normal_side`), or either face of a double-sided material.
+    pub fn is_front_face(&self, normal_side: bool) -> bool {
+        normal_side || self.double_sided
+    }
+
     /// True where a MASK material is cut out at this point (light passes through).
     pub fn is_cut_out(&self, textures: &[Texture], uv0: Vec2) -> bool {
         match self.alpha_mode {

@@ -292,15 +292,17 @@ impl PhotonMaps {
             first_distance = first_distance.min(hit.t);
             let wo = -ray.dir;
             let ng = hit.geometric_normal;
-            let front = wo.dot(ng) > 0.0;
             let surface = scene.surface_material(&hit);
             let diffuse = surface.diffuse_weight();
             let albedo = surface.diffuse_albedo();
             // A surface that reflects nothing diffusely needs no irradiance lookup.
             let reflects = diffuse > 0.0 && albedo.max_component() > 0.0;
-            if reflects && (front || scene.materials[hit.material as usize].double_sided) {
-                let side = if front { 1.0 } else { -1.0 };
-                let (n_side, ns_side) = (ng * side, hit.shading_normal * side);
+            let front = match reflects {
+                true => scene.front_side(&hit, wo),
+                false => None,
+            };
+            if let Some(front) = front {
+                let (n_side, ns_side) = (front.geometric_normal, front.shading_normal);
                 let photons = self.irradiance_at(hit.position.p, n_side);
                 let e = if hit.t < SHORT_RAY_FRACTION * self.global_estimate.max_radius {
                     photons.indirect

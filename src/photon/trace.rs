@@ -210,12 +210,14 @@ impl Tracer<'_> {
             stats.bounces += 1;
             let wo = -ray.dir;
             let ng = hit.geometric_normal;
-            let material = &scene.materials[hit.material as usize];
             let surface = scene.surface_material(&hit);
-            let front = wo.dot(ng) > 0.0;
             // Store the arriving flux on the diffuse part of the surface, front faces only
             // (either face of a double-sided material).
-            if surface.diffuse_weight() > 0.0 && (front || material.double_sided) {
+            let front = match surface.diffuse_weight() > 0.0 {
+                true => scene.front_side(&hit, wo),
+                false => None,
+            };
+            if let Some(front) = front {
                 let flags = if depth == 0 {
                     DIRECT
                 } else if specular_only {
@@ -223,7 +225,7 @@ impl Tracer<'_> {
                 } else {
                     0
                 };
-                let n_side = if front { ng } else { -ng };
+                let n_side = front.geometric_normal;
                 let photon = Photon::new(hit.position.p, flux, wo, n_side, depth, flags);
                 out.global.push(photon);
                 if flags == CAUSTIC {

@@ -129,9 +129,7 @@ impl ProbeLight<'_> {
         };
         let wo = -ray.dir;
         let mut l = scene.emitted_radiance(&hit, wo);
-        let seen = wo.dot(hit.geometric_normal) > 0.0
-            || scene.materials[hit.material as usize].double_sided;
-        if !seen {
+        if scene.front_side(&hit, wo).is_none() {
             return l;
         }
         let material = scene.surface_material(&hit);

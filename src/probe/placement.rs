@@ -216,10 +216,7 @@ fn inside_solid(scene: &Scene, p: Vec3, rng: &mut Rng) -> bool {
                 sampling::uniform_sphere(sampling::stratified(k, VALIDITY_SIDE, rng.next_vec2()));
             scene
                 .intersect(&Ray::new(p, d), f32::INFINITY)
-                .is_some_and(|hit| {
-                    d.dot(hit.geometric_normal) > 0.0
-                        && !scene.materials[hit.material as usize].double_sided
-                })
+                .is_some_and(|hit| scene.front_side(&hit, -d).is_none())
         })
         .count();
     back as f32 > MAX_BACK_FACE_FRACTION * n as f32

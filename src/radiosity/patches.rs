@@ -232,7 +232,7 @@ fn make_patch(scene: &Scene, id: u32, tri: &Triangle, n: u32, k: u32, side: Side
     let hit = scene.surface_at(id, centre_b.x, centre_b.y, 0.0);
     let albedo = scene.surface_material(&hit).diffuse_albedo();
     let material = scene.triangle_material(id);
-    let emits = side == Side::Front || material.double_sided;
+    let emits = material.is_front_face(side == Side::Front);
     let emission = if emits && material.is_emissive() {
         material.emission_at(&scene.textures, hit.uv0) * PI
     } else {

@@ -203,13 +203,9 @@ impl<'a> Integrator<'a> {
             }
             IndirectMode::Path | IndirectMode::None => None,
         };
-        // The side of the surface that `wo` leaves from receives the light.
-        let side = if wo.dot(hit.geometric_normal) > 0.0 {
-            1.0
-        } else {
-            -1.0
-        };
-        let (ng, ns) = (hit.geometric_normal * side, hit.shading_normal * side);
+        // The face that `wo` leaves from receives the light.
+        let side = hit.facing(wo);
+        let (ng, ns) = (side.geometric_normal, side.shading_normal);
         let direct =
             self.scene
                 .direct_irradiance(&hit.position, ng, ns, &DIRECT, path.light_shift, ctx.rng);
@@ -238,18 +234,7 @@ impl<'a> Integrator<'a> {
         wo: Vec3,
         rng: &mut Rng,
     ) -> Option<Rgb> {
-        if wo.dot(hit.geometric_normal) > 0.0 {
-            return map.indirect_irradiance(hit, rng);
-        }
-        if !self.scene.materials[hit.material as usize].double_sided {
-            return None;
-        }
-        let back = SurfaceHit {
-            geometric_normal: -hit.geometric_normal,
-            shading_normal: -hit.shading_normal,
-            ..*hit
-        };
-        map.indirect_irradiance(&back, rng)
+        map.indirect_irradiance(&self.scene.front_side(hit, wo)?, rng)
     }
 
     /// `sample.weight` × the radiance arriving at `hit` from `sample.wi`, along a diffuse

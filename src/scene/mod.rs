@@ -140,6 +140,26 @@ pub struct SurfaceHit {
     pub t: f32,
 }
 
+impl SurfaceHit {
+    /// Whether `wo` (unit, away from the surface) leaves from the face the geometric normal
+    /// points out of.
+    pub fn on_normal_side(&self, wo: Vec3) -> bool {
+        wo.dot(self.geometric_normal) > 0.0
+    }
+
+    /// The hit seen from the face `wo` leaves from: both normals turned to that side.
+    pub fn facing(&self, wo: Vec3) -> SurfaceHit {
+        if self.on_normal_side(wo) {
+            return *self;
+        }
+        SurfaceHit {
+            geometric_normal: -self.geometric_normal,
+            shading_normal: -self.shading_normal,
+            ..*self
+        }
+    }
+}
+
 /// A loaded scene.
 pub struct Scene {
     /// File stem of the source, e.g. "cornell-box".
@@ -231,11 +251,20 @@ impl Scene {
         self.materials[hit.material as usize].at(&self.textures, hit.uv0)
     }
 
+    /// The face of `hit` that `wo` (unit, away from the surface) leaves from, with both normals
+    /// turned to it, where that is a front face of the hit's material
+    /// ([`Material::is_front_face`]); `None` at the back of a single-sided material.
+    pub fn front_side(&self, hit: &SurfaceHit, wo: Vec3) -> Option<SurfaceHit> {
+        self.materials[hit.material as usize]
+            .is_front_face(hit.on_normal_side(wo))
+            .then(|| hit.facing(wo))
+    }
+
     /// Emitted radiance (W/(m²·sr)) leaving `hit` towards direction `wo` (unit, away from the
-    /// surface): the front face emits, both faces when the material is double-sided.
+    /// surface): front faces emit ([`Material::is_front_face`]).
     pub fn emitted_radiance(&self, hit: &SurfaceHit, wo: Vec3) -> Rgb {
         let m = &self.materials[hit.material as usize];
-        if !m.is_emissive() || (!m.double_sided && wo.dot(hit.geometric_normal) <= 0.0) {
+        if !m.is_emissive() || !m.is_front_face(hit.on_normal_side(wo)) {
             return Rgb::BLACK;
         }
         m.emission_at(&self.textures, hit.uv0)

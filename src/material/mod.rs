@@ -195,6 +195,13 @@ impl Material {
         !self.emission.is_black()
     }
 
+    /// Whether a face of a surface of this material is a front face for light transport (it
+    /// emits, and receives light maps and photons): the face its geometric normal points out
+    /// of (`normal_side`), or either face of a double-sided material.
+    pub fn is_front_face(&self, normal_side: bool) -> bool {
+        normal_side || self.double_sided
+    }
+
     /// True where a MASK material is cut out at this point (light passes through).
     pub fn is_cut_out(&self, textures: &[Texture], uv0: Vec2) -> bool {
         match self.alpha_mode {
@@ -246,6 +253,10 @@ pub struct BsdfSample {
     /// f · |cos θ| / pdf: the factor the carried quantity is multiplied by.
     pub weight: Rgb,
     pub lobe: Lobe,
+    /// Index of refraction on `wi`'s side over that on `wo`'s: `ior` where `wi` enters a
+    /// dielectric, 1/ior where it leaves one, 1 for reflection. Under [`Transport::Radiance`]
+    /// `weight` holds a factor 1/eta², which leaving the dielectric again undoes.
+    pub eta: f32,
 }
 
 impl Bsdf {
@@ -296,12 +307,14 @@ impl Bsdf {
                     wi,
                     weight: albedo,
                     lobe: Lobe::Diffuse,
+                    eta: 1.0,
                 })
             }
             Bsdf::Mirror { reflectance } => Some(BsdfSample {
                 wi: reflect(wo, n_o),
                 weight: reflectance,
                 lobe: Lobe::SpecularReflection,
+                eta: 1.0,
             }),
             Bsdf::Dielectric { ior, tint } => {
                 // Entering when wo is on the side the normal points to.
@@ -313,6 +326,7 @@ impl Bsdf {
                         wi: reflect(wo, n_o),
                         weight: Rgb::WHITE,
                         lobe: Lobe::SpecularReflection,
+                        eta: 1.0,
                     })
                 } else {
                     let wi = refract(wo, n_o, eta)?;
@@ -324,6 +338,7 @@ impl Bsdf {
                         wi,
                         weight: tint * scale,
                         lobe: Lobe::SpecularTransmission,
+                        eta,
                     })
                 }
             }

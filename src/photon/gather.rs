@@ -95,14 +95,6 @@ pub struct Irradiances {
 /// and a block's lowest texel rows, which see that floor at grazing range, came out bright.
 const SHORT_RAY_FRACTION: f32 = 0.5;
 
-/// One shadow ray, unbiased (its pieces are chosen in proportion to their analytic
-/// unshadowed irradiance), for the light at a short gather ray's hit.
-const SHORT_RAY_DIRECT: DirectSampling = DirectSampling {
-    shadow_rays: 1,
-    max_shadow_rays: 1,
-    target_error: 1.0,
-};
-
 impl PrecomputedIrradiance {
     /// Estimates the total irradiance (all paths) at every `every`-th photon of `global`, in
     /// parallel; `progress` gets the fraction done (0 to 1) as chunks of sites finish.
@@ -300,25 +292,30 @@ impl PhotonMaps {
             first_distance = first_distance.min(hit.t);
             let wo = -ray.dir;
             let ng = hit.geometric_normal;
-            let front = wo.dot(ng) > 0.0;
             let surface = scene.surface_material(&hit);
             let diffuse = surface.diffuse_weight();
             let albedo = surface.diffuse_albedo();
             // A surface that reflects nothing diffusely needs no irradiance lookup.
             let reflects = diffuse > 0.0 && albedo.max_component() > 0.0;
-            if reflects && (front || scene.materials[hit.material as usize].double_sided) {
-                let side = if front { 1.0 } else { -1.0 };
-                let (n_side, ns_side) = (ng * side, hit.shading_normal * side);
+            let front = match reflects {
+                true => scene.front_side(&hit, wo),
+                false => None,
+            };
+            if let Some(front) = front {
+                let (n_side, ns_side) = (front.geometric_normal, front.shading_normal);
                 let photons = self.irradiance_at(hit.position.p, n_side);
                 let e = if hit.t < SHORT_RAY_FRACTION * self.global_estimate.max_radius {
                     photons.indirect
-                        + scene.direct_irradiance(
-                            &hit.position,
-                            n_side,
-                            ns_side,
-                            &SHORT_RAY_DIRECT,
-                            rng,
-                        )
+                        + scene
+                            .direct_irradiance(
+                                &hit.position,
+                                n_side,
+                                ns_side,
+                                &DirectSampling::ONE_RAY,
+                                None,
+                                rng,
+                            )
+                            .irradiance
                 } else {
                     photons.all
                 };

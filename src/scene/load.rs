@@ -11,7 +11,6 @@ use super::{validate, Camera, Instance, Primitive, Scene};
 use crate::error::{Error, Result};
 use crate::geometry::Aabb;
 use crate::geometry::{Bvh, Triangle};
-use crate::light::BoundingSphere;
 use crate::light::{AreaLight, Light};
 use crate::material::{AlphaMode, Material, Texture};
 use crate::math::{sampling, Rgb};
@@ -276,7 +275,9 @@ impl Loader<'_> {
             triangle_instance,
             materials,
             textures: self.textures,
-            area_lights: Scene::build_area_sampler(&lights, BoundingSphere::around(&bounds)),
+            area_lights: (0..lights.len() as u32)
+                .filter(|&i| !lights[i as usize].is_delta())
+                .collect(),
             lights,
             cameras,
             bounds,

@@ -13,10 +13,9 @@ use crate::math::{sampling, Frame, Rgb};
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
-/// Solid angles (sr) between which [`Light::sample_incident_solid_angle`] samples a triangle
-/// by solid angle; outside, by area.
+/// Solid angle (sr) below which the spherical-triangle warp loses precision (pbrt-v4's
+/// limit): smaller emitter pieces are sampled by area.
 pub const MIN_SPHERICAL_SOLID_ANGLE: f32 = 3e-4;
-pub const MAX_SPHERICAL_SOLID_ANGLE: f32 = 6.22;
 
 /// A sphere that bounds the scene: directional lights emit photons from a disc this size.
 #[derive(Clone, Copy, Debug)]
@@ -313,42 +312,6 @@ impl Light {
                 })
             }
         }
-    }
-
-    /// Like [`Light::sample_incident`], but an area light's point is sampled uniformly in the
-    /// solid angle its triangle subtends at `p` (pdf 1/Ω) rather than uniformly in area, so the
-    /// estimate L·cos θ·Ω has no 1/r² factor: its variance stays bounded next to a large
-    /// emitter (a lit wall meeting the receiver at a corner), where area sampling's diverges.
-    /// Triangles subtending very small or very large solid angles, where the spherical warp
-    /// loses precision, are sampled by area (pbrt-v4's limits).
-    pub fn sample_incident_solid_angle(
-        &self,
-        p: Vec3,
-        u: Vec2,
-        bounds: BoundingSphere,
-        textures: &[Texture],
-    ) -> Option<IncidentSample> {
-        let Light::Area(a) = self else {
-            return self.sample_incident(p, u, bounds, textures);
-        };
-        let t = &a.triangle;
-        let facing = (p - t.v0).dot(a.normal);
-        if facing == 0.0 || (facing < 0.0 && !a.two_sided) {
-            return None;
-        }
-        let ((b1, b2), solid_angle) = sampling::spherical_triangle([t.v0, t.v1, t.v2], p, u)?;
-        if !(MIN_SPHERICAL_SOLID_ANGLE..=MAX_SPHERICAL_SOLID_ANGLE).contains(&solid_angle) {
-            return self.sample_incident(p, u, bounds, textures);
-        }
-        let sp = t.surface_point(b1, b2);
-        let wi = (sp.p - p).try_normalize()?;
-        Some(IncidentSample {
-            wi,
-            position: sp.p,
-            light_normal: a.normal,
-            position_error: sp.error,
-            contribution: a.radiance_at(textures, b1, b2) * solid_angle,
-        })
     }
 
     /// True for lights with a delta distribution in position or direction (no surface to hit).

@@ -25,7 +25,6 @@ pub use texture::Texture;
 
 use crate::math::{sampling, Frame, Rgb};
 use glam::{Vec2, Vec3};
-use std::f32::consts::FRAC_1_PI;
 
 /// How a glTF material's alpha is used (glTF `alphaMode`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -262,25 +261,6 @@ pub struct BsdfSample {
 impl Bsdf {
     pub fn is_specular(&self) -> bool {
         !matches!(self, Bsdf::Diffuse { .. })
-    }
-
-    /// BSDF value f(wo, wi) in 1/sr for non-delta lobes (0 for the specular ones).
-    /// `n` is the shading normal; wo and wi point away from the surface.
-    pub fn eval(&self, n: Vec3, wo: Vec3, wi: Vec3) -> Rgb {
-        match self {
-            Bsdf::Diffuse { albedo } if n.dot(wo) * n.dot(wi) > 0.0 => *albedo * FRAC_1_PI,
-            _ => Rgb::BLACK,
-        }
-    }
-
-    /// Solid-angle pdf of [`Bsdf::sample`] choosing wi (0 for delta lobes).
-    pub fn pdf(&self, n: Vec3, wo: Vec3, wi: Vec3) -> f32 {
-        match self {
-            Bsdf::Diffuse { .. } if n.dot(wo) * n.dot(wi) > 0.0 => {
-                sampling::cosine_hemisphere_pdf(n.dot(wi).abs())
-            }
-            _ => 0.0,
-        }
     }
 
     /// Samples a direction wi given wo (both away from the surface) and the shading normal `n`

@@ -2,7 +2,7 @@
 //! sequences. Directions are in a local frame whose z axis is the surface normal.
 
 use glam::{Vec2, Vec3};
-use std::f32::consts::{FRAC_1_PI, PI};
+use std::f32::consts::PI;
 
 /// Concentric (Shirley-Chiu) map of [0,1)² onto the unit disc; uniform in area.
 pub fn concentric_disk(u: Vec2) -> Vec2 {
@@ -23,11 +23,6 @@ pub fn cosine_hemisphere(u: Vec2) -> Vec3 {
     let d = concentric_disk(u);
     let z = (1.0 - d.length_squared()).max(0.0).sqrt();
     Vec3::new(d.x, d.y, z)
-}
-
-/// Solid-angle density of [`cosine_hemisphere`]: cos θ / π.
-pub fn cosine_hemisphere_pdf(cos_theta: f32) -> f32 {
-    cos_theta.max(0.0) * FRAC_1_PI
 }
 
 /// Uniform direction on the unit sphere.

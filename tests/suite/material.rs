@@ -106,8 +106,8 @@ fn diffuse_sampling_matches_eval_over_pdf() {
         200_000,
         |_| {
             let s = bsdf.sample(n, wo, rng.next_vec2(), 0.0, Transport::Radiance)?;
-            let expected = bsdf.eval(n, wo, s.wi) * s.wi.dot(n) / bsdf.pdf(n, wo, s.wi);
-            assert!((s.weight - expected).max_component().abs() < 1e-4);
+            // f·cos/pdf of a cosine-sampled Lambertian lobe: (ρ/π)·cos/(cos/π) = ρ.
+            assert!((s.weight - albedo).max_component().abs() < 1e-4);
             Some(frame.to_local(s.wi))
         },
         &|d| (d.z.max(0.0) as f64) / std::f64::consts::PI,

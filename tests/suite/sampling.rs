@@ -23,8 +23,9 @@ fn uniforms(seed: u64) -> impl FnMut() -> Vec2 {
 #[test]
 fn cosine_hemisphere_matches_its_pdf() {
     let mut u = uniforms(1);
+    // The density cos θ / π per steradian.
     let p = BINS.p_value(N, |_| Some(sampling::cosine_hemisphere(u())), &|d| {
-        sampling::cosine_hemisphere_pdf(d.z) as f64
+        d.z.max(0.0) as f64 / std::f64::consts::PI
     });
     assert!(p > 0.01, "p = {p}");
 }

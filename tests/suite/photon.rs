@@ -4,10 +4,14 @@
 //! equal flux, a kernel estimate whose radius is the distance to the k-th nearest photon is
 //! unbiased and has relative variance c/(q(k − 2)), where c = E[w²]/E[w]² of the kernel
 //! (4/3 Epanechnikov, 3/2 cone) and q the fraction of photons the estimate keeps (paths,
-//! normals): [`poisson_sigma`]. Photons straight from a light are an image of the
-//! low-discrepancy emission sequence; their local errors measured here are at or below the
-//! Poisson figure, so that σ is used throughout. Checks are at 4σ, for single points and for
-//! means over points whose photon neighbourhoods do not overlap (σ/√m).
+//! normals): [`poisson_sigma`]. Checks are at 4σ, for single points and for means over points
+//! whose photon neighbourhoods do not overlap (σ/√m).
+//!
+//! Photons straight from a light are an image of the low-discrepancy emission sequence, and
+//! their errors are far below the Poisson figure (0.3 % against 3.7 % at k = 1000): a bound
+//! from that figure would let a 10 % bias pass. Where a test checks such photons, its σ is
+//! the spread measured over seed replicates (the figures, and how they were measured, are in
+//! the test), and its bound allows for the estimator's deterministic bias.
 
 use glam::Vec3;
 use kiln::material::fresnel_dielectric;
@@ -161,7 +165,36 @@ fn tracing_is_bit_identical_across_thread_counts() {
     assert!(!a.global.is_empty() && !a.caustic.is_empty());
 }
 
+/// Relative bias of an Epanechnikov estimate of radius² `r2` at (x, z) of the irradiance field
+/// `e`, to second order: E″ averaged over the kernel, ∇²E·⟨ρ²⟩/4 with ⟨ρ²⟩ = r²/3 for the
+/// weight 1 − ρ²/r², i.e. ∇²E·r²/12 (the Laplacian by central differences).
+fn epanechnikov_curvature_bias(e: &dyn Fn(f64, f64) -> f64, x: f64, z: f64, r2: f64) -> f64 {
+    let d = 1e-3;
+    let laplacian =
+        (e(x + d, z) + e(x - d, z) + e(x, z + d) + e(x, z - d) - 4.0 * e(x, z)) / (d * d);
+    laplacian * r2 / 12.0 / e(x, z)
+}
+
+/// Standard deviation of [`point_light_over_black_floor`]'s relative error at one point,
+/// measured over seeds 1–8 (1 M photons each, k = 1000): the per-point standard deviations
+/// were 0.12 % (under the light), 0.29 %, 0.28 %, 0.29 % and 0.39 %, pooled 0.29 %.
+const POINT_LIGHT_SIGMA: f64 = 0.0029;
+/// The same for the mean over the five points: 0.15 % over seeds 1–8.
+const POINT_LIGHT_SIGMA_MEAN: f64 = 0.0015;
+/// What the replicates' mean error keeps beyond the curvature bias: −0.35 % under the light
+/// (±0.04 %, against −0.20 % predicted), within ±0.13 % (±0.1 %, one standard error) at the
+/// other points.
+const POINT_LIGHT_RESIDUAL_BIAS: f64 = 0.0015;
+
 /// A point light of intensity I at height h over a black floor: E = I·h/d³.
+///
+/// The estimate's deterministic bias is the kernel's curvature bias
+/// ([`epanechnikov_curvature_bias`], from −0.20 % under the light to +0.33 % at x = 1.6, where
+/// the radius is 17 cm), plus [`POINT_LIGHT_RESIDUAL_BIAS`]; its noise is the measured
+/// [`POINT_LIGHT_SIGMA`] (the Poisson figure, 3.65 %, is 12 times too wide for these
+/// quasi-random photons). Each point must be within 4σ + the residual bias (1.3 %) of the
+/// curvature-corrected closed form, the mean over the points within 4σ_mean + the residual
+/// bias (0.75 %).
 #[test]
 fn point_light_over_black_floor() {
     let (intensity, h) = (10.0f32, 1.0f32);
@@ -172,16 +205,24 @@ fn point_light_over_black_floor() {
         intensity: Rgb::splat(intensity),
     });
     let scene = b.load("point-over-floor").unwrap();
-    let maps = trace(&scene, 1_000_000, 5);
+    let photons = 1_000_000;
+    let maps = trace(&scene, photons, 5);
     assert!(maps.caustic.is_empty());
     let k = 1000;
     let est = settings(k, 0.5, Kernel::Epanechnikov);
-    let sigma = poisson_sigma(Kernel::Epanechnikov, k, 1.0);
+    let closed_form = |x: f64, z: f64| {
+        let (i, h) = (intensity as f64, h as f64);
+        i * h / (x * x + z * z + h * h).powf(1.5)
+    };
+    // Every photon carries 4πI/N; k of them lie within the radius.
+    let flux = 4.0 * std::f64::consts::PI * intensity as f64 / photons as f64;
+    let bound = 4.0 * POINT_LIGHT_SIGMA + POINT_LIGHT_RESIDUAL_BIAS;
     let mut errors = Vec::new();
     for x in [0.0f32, 0.4, 0.8, 1.2, 1.6] {
         let p = Vec3::new(x, 0.0, 0.3 * x);
-        let d = (p - Vec3::new(0.0, h, 0.0)).length();
-        let expected = (intensity * h / (d * d * d)) as f64;
+        let expected = closed_form(p.x as f64, p.z as f64);
+        let r2 = k as f64 * flux / (std::f64::consts::PI * expected);
+        let bias = epanechnikov_curvature_bias(&closed_form, p.x as f64, p.z as f64, r2);
         let all = maps.global.irradiance(p, Vec3::Y, PhotonPaths::All, &est);
         let direct = maps
             .global
@@ -192,19 +233,18 @@ fn point_light_over_black_floor() {
         // Every photon on a black floor is direct.
         assert_eq!(all, direct);
         assert_eq!(indirect, Rgb::BLACK);
-        let err = rel_err(all, expected);
+        let err = rel_err(all, expected) - bias;
         println!(
-            "point light: x {x}: E {:.5} expected {expected:.5}, error {err:+.4}",
+            "point light: x {x}: E {:.5} expected {expected:.5}, curvature bias {bias:+.4}, \
+             error less bias {err:+.4}",
             all.r
         );
-        assert!(
-            err.abs() < 4.0 * sigma,
-            "x {x}: {err} > 4σ = {}",
-            4.0 * sigma
-        );
+        assert!(err.abs() < bound, "x {x}: {err} > {bound}");
         errors.push(err);
     }
-    assert_mean_within_4_sigma(&errors, sigma);
+    let m = mean(&errors);
+    let mean_bound = 4.0 * POINT_LIGHT_SIGMA_MEAN + POINT_LIGHT_RESIDUAL_BIAS;
+    assert!(m.abs() < mean_bound, "mean {m} > {mean_bound}");
     // The photons: all flagged direct, none bounced.
     assert!(maps
         .global
@@ -396,9 +436,24 @@ fn furnace_box() {
     assert!(mean_fast.abs() < 4.0 * sigma_fast, "{mean_fast}");
 }
 
+/// Spread of [`glass_slab_caustic`]'s relative errors, measured over seeds 1–8 (1 M photons
+/// each, k = 1000). Under the slab: per point 0.95 % (pooled over the nine points, 0.42–1.35 %
+/// each), which is the Bernoulli-thinning figure c·(1 − P)/(k − 2) (1.0 %; P = 0.923 is the
+/// transmitted fraction, the Fresnel choices being the only randomness); their mean over the
+/// nine points 0.18 %, its replicate mean +0.19 % (±0.06 %). Beside the slab (direct photons,
+/// quasi-random): 0.16 % per point, mean −0.03 %.
+const SLAB_SIGMA_MEAN: f64 = 0.0018;
+const SLAB_BIAS: f64 = 0.0019;
+const SLAB_BESIDE_SIGMA: f64 = 0.0016;
+
 /// A glass slab (ior 1.5, 0.1 m thick) under a directional light over a black floor: under
 /// the slab E = (1 − R)²/(1 − R²)·E0 (all orders of internal reflection), R = 0.04, all of it
 /// caustic; beside the slab E = E0, all of it direct.
+///
+/// Bounds from the measured spreads ([`SLAB_SIGMA_MEAN`]): each point under the slab within
+/// 4σ of the thinning model (4.0 %); their mean within 5σ_mean + the replicates' mean bias
+/// (1.1 %), 5σ as the measured σ_mean is half the model's 0.34 % (8 replicates); each point
+/// beside the slab within 5σ (0.8 %), 5σ as that σ rests on 16 values.
 #[test]
 fn glass_slab_caustic() {
     let e0 = 1.0f32;
@@ -421,8 +476,11 @@ fn glass_slab_caustic() {
     let expected = (1.0 - r) * (1.0 - r) / (1.0 - r * r) * e0 as f64;
     let k = 1000;
     let est = settings(k, 0.3, Kernel::Epanechnikov);
-    // The fraction of photons transmitted (q ≈ 0.92) is a Bernoulli thinning.
-    let sigma = poisson_sigma(Kernel::Epanechnikov, k, 1.0);
+    // The photons transmitted are a Bernoulli thinning, P = expected/E0, of an even set: a
+    // kernel sum over them has relative variance c·(1 − P)/(k − 2).
+    let transmitted = expected / e0 as f64;
+    let sigma =
+        (Kernel::Epanechnikov.variance_factor() * (1.0 - transmitted) / (k as f64 - 2.0)).sqrt();
     let mut errors = Vec::new();
     for (x, z) in [-0.5f32, 0.0, 0.5]
         .iter()
@@ -440,17 +498,20 @@ fn glass_slab_caustic() {
         errors.push(err);
     }
     let m = mean(&errors);
+    let mean_bound = 5.0 * SLAB_SIGMA_MEAN + SLAB_BIAS;
     println!(
-        "glass slab: caustic E mean {:.5} vs {expected:.5}, mean error {m:+.4}",
-        expected * (1.0 + m)
+        "glass slab: caustic E mean {:.5} vs {expected:.5}, mean error {m:+.4} (bound \
+         {mean_bound:.4}, per point {:.4})",
+        expected * (1.0 + m),
+        4.0 * sigma
     );
-    assert_mean_within_4_sigma(&errors, sigma);
+    assert!(m.abs() < mean_bound, "mean {m}");
     // Beside the slab (farther from it than the max radius): direct light only.
     for p in [Vec3::new(1.5, 0.0, 0.0), Vec3::new(0.0, 0.0, -1.5)] {
         let e = maps.global.irradiance(p, Vec3::Y, PhotonPaths::All, &est);
         let err = rel_err(e, e0 as f64);
         println!("beside slab {p}: E {:.5}, error {err:+.4}", e.r);
-        assert!(err.abs() < 4.0 * sigma, "{p}: {err}");
+        assert!(err.abs() < 5.0 * SLAB_BESIDE_SIGMA, "{p}: {err}");
         assert_eq!(
             maps.caustic.irradiance(p, Vec3::Y, PhotonPaths::All, &est),
             Rgb::BLACK

@@ -413,20 +413,26 @@ fn furnace_box() {
         ));
         fast.push(rel_err(maps.indirect_estimate(p, n), PI as f64));
     }
-    // Each ray reads a different precomputed point (k = 100 estimate) and the gather itself
-    // has no variance here (the radiance is 1 everywhere), so the statistical error is tiny;
-    // what remains is the density estimate's boundary bias at precomputed points near the
-    // cube's edges (their disc is cut by the edge). The specification's 3 % bounds both.
-    let k_pre = maps.global_estimate.k;
-    let sigma = poisson_sigma(Kernel::Epanechnikov, k_pre, 1.0) / (m * rays as f64).sqrt();
+    // Each ray reads a precomputed point (a k = 100 estimate); the gather itself has no
+    // variance here (the radiance is 1 everywhere). Measured over seeds 1–8 (photons traced
+    // with seed s, gather streams seeded s + 1): σ of a point's error 0.75 % (pooled over the
+    // 54 points, 0.30–1.17 % each); σ of their mean 0.23 %, more than the 0.10 % of
+    // independent rays as the points' rays read the same precomputed points; the replicates'
+    // mean −0.37 % (±0.08 %), the density estimate's boundary bias at precomputed points near
+    // the cube's edges (their disc is cut by the edge, so they read low). Bounds: the mean
+    // within 4σ + that bias (1.3 %), each point within 4σ (3.0 %).
+    let (sigma_point, sigma_mean, bias) = (0.0075, 0.0023, -0.0037f64);
     let mean_gather = mean(&gathered);
     let worst = gathered.iter().fold(0.0f64, |w, e| w.max(e.abs()));
+    let mean_bound = 4.0 * sigma_mean + bias.abs();
     println!(
-        "furnace gather: mean error {mean_gather:+.4}, worst point {worst:.4} \
-         (statistical 4σ = {:.4})",
-        4.0 * sigma
+        "furnace gather: mean error {mean_gather:+.4} (bound {mean_bound:.4}), worst point \
+         {worst:.4} (bound {:.4})",
+        4.0 * sigma_point
     );
-    assert!(mean_gather.abs() < 0.03 && worst < 0.03, "{gathered:?}");
+    assert!(mean_gather.abs() < mean_bound, "mean {mean_gather}");
+    assert!(worst < 4.0 * sigma_point, "{gathered:?}");
+    let k_pre = maps.global_estimate.k;
     let sigma_fast = poisson_sigma(Kernel::Epanechnikov, k_pre, 0.5) / m.sqrt();
     let mean_fast = mean(&fast);
     println!(

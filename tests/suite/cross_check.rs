@@ -59,16 +59,37 @@ fn photon_and_radiosity_agree_per_wall() {
         let png = camera["false_colour"].as_str().unwrap();
         assert!(Path::new(png).is_file(), "{png}");
     }
-    // The photon-map error falls as photons are added: from 1/32 of the photons to all of
-    // them the final gather's RMS difference from radiosity drops (measured 0.14 → 0.07 at
-    // default quality), as does the raw density estimate's.
+    // The photon-map error falls as photons are added, as far as the reference allows. The
+    // study's RMS difference from radiosity is the photons' noise, whose square falls as 1/N,
+    // over a floor F where the two methods' own errors meet (radiosity's 5 cm patches, the
+    // k-NN estimate's blur): e(N)² = F² + A/N. Measured over seeds 1–6 of this bake (6 250 to
+    // 200 000 photons), mean ± standard deviation:
+    //
+    //                e(1/32)          e(all)            e(all)/e(1/32)   F      A/N(1/32)
+    //   gather_rms   0.130 ± 0.011    0.0689 ± 0.0025   0.533 ± 0.033    0.066  0.0126
+    //   density_rms  0.397 ± 0.023    0.252 ± 0.015     0.635 ± 0.033    0.246  0.098
+    //
+    // The fit of the mean squares predicts ratios 0.530 and 0.635 (variance alone, with no
+    // floor, would give 1/√32 = 0.18). Bounds at 4σ of the replicates: the ratio and the error
+    // at the full count, which bounds the floor. A bias of the photon estimates shows only
+    // through the floor: a 3 % one downwards raises the gather's e(all) to 0.087, but one
+    // upwards lowers it (to 0.069: the photon estimates read low against radiosity here),
+    // which a distance from the reference cannot tell from convergence.
     let points = summary["photon_convergence"].as_array().unwrap();
     let error = |i: usize, key: &str| points[i][key].as_f64().unwrap();
     let last = points.len() - 1;
-    for key in ["gather_rms", "density_rms"] {
+    assert_eq!(error(0, "photons") * 32.0, error(last, "photons"));
+    for (key, max_ratio, max_error) in [("gather_rms", 0.66, 0.079), ("density_rms", 0.77, 0.311)] {
+        let ratio = error(last, key) / error(0, key);
+        println!(
+            "{key}: {:.4} at 1/32 of the photons, {:.4} at all (bound {max_error}), ratio \
+             {ratio:.3} (bound {max_ratio})",
+            error(0, key),
+            error(last, key)
+        );
         assert!(
-            error(last, key) < 0.9 * error(0, key),
-            "{key} does not fall with photons: {points:?}"
+            ratio < max_ratio && error(last, key) < max_error,
+            "{key} does not fall with photons as the replicates did: {points:?}"
         );
     }
     for plot in ["photon-convergence.svg", "radiosity-residual.svg"] {

@@ -329,38 +329,56 @@ fn a_furnace_with_its_indirect_irradiance_in_the_light_map_gives_the_same() {
     assert_mean(&image, Rgb::splat(2.0), 1e-6, "lightmap without data");
 }
 
+/// Transmittance of a lossless dielectric slab of index `ior` at incidence cos θ = `cos`, every
+/// order of internal reflection summed: (1 − R)² Σ R^(2k) = (1 − R)/(1 + R), R the
+/// unpolarised Fresnel reflectance (the same at both faces, by reciprocity).
+fn slab_transmittance(cos: f64, ior: f32) -> f64 {
+    let r = kiln::material::fresnel_dielectric(cos as f32, ior) as f64;
+    (1.0 - r) / (1.0 + r)
+}
+
+/// The slab's transmittance for light of uniform radiance over the hemisphere, cosine
+/// weighted: T_h = ∫₀¹ T(μ) 2μ dμ (Simpson's rule).
+fn hemispherical_slab_transmittance(ior: f32) -> f64 {
+    let n = 2000;
+    let h = 1.0 / n as f64;
+    (0..=n)
+        .map(|i| {
+            let mu = i as f64 * h;
+            let w = if i == 0 || i == n {
+                1.0
+            } else if i % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
+            w * slab_transmittance(mu, ior) * 2.0 * mu
+        })
+        .sum::<f64>()
+        * h
+        / 3.0
+}
+
 #[test]
 fn caustics_are_left_to_the_light_map() {
-    // A floor lit only through a glass slab above it: light reaches it as a caustic.
+    // A floor of albedo ρ lit only through a glass slab above it, by an emitter of radiance L
+    // above the slab: light reaches it as a caustic. The planes are wide (100 m) against the
+    // gaps (0.1 m), so the closed form of infinite planes holds: the floor receives πL·T_h
+    // through the slab and π·L_floor·(1 − T_h) of its own light back off the slab (lossless
+    // glass; the emitter is black), so E = πL·T_h/(1 − ρ(1 − T_h)) and the floor's radiance
+    // is ρE/π. What the planes' finite size leaves out is under (0.3 m/50 m)² = 4e-5 of it.
+    let (albedo, le, ior, half) = (0.8f32, 2.0f32, 1.5f32, 50.0f32);
     let mut b = SceneBuilder::new();
-    let floor = b.material(MaterialDesc::diffuse(Rgb::splat(0.8)));
-    let g = b.material(MaterialDesc::glass(1.5));
-    let light = b.material(emitter(Rgb::splat(20.0)));
-    let square = |y: f32| {
-        Parallelogram::new(
-            Vec3::new(-1.0, y, 1.0),
-            Vec3::new(2.0, 0.0, 0.0),
-            Vec3::new(0.0, 0.0, -2.0),
-        )
-    };
+    let floor = b.material(MaterialDesc::diffuse(Rgb::splat(albedo)));
+    let g = b.material(MaterialDesc::glass(ior));
+    let light = b.material(emitter(Rgb::splat(le)));
+    let square = |y: f32| Parallelogram::square_facing_up(Vec3::new(0.0, y, 0.0), 2.0 * half);
     b.parallelogram(square(0.0), floor);
-    b.parallelogram(square(1.0), g)
-        .parallelogram(square(0.9).flipped(), g);
-    b.parallelogram(
-        Parallelogram::new(
-            Vec3::new(-0.25, 2.0, -0.25),
-            Vec3::new(0.5, 0.0, 0.0),
-            Vec3::new(0.0, 0.0, 0.5),
-        ),
-        light,
-    );
-    // Looking in under the slab at the middle of the floor.
-    b.camera(camera(
-        Vec3::new(0.0, 0.45, 3.0),
-        Vec3::new(0.0, -0.45, -3.0),
-        Vec3::Y,
-        4.0,
-    ));
+    b.parallelogram(square(0.2), g)
+        .parallelogram(square(0.1).flipped(), g);
+    b.parallelogram(square(0.3).flipped(), light);
+    // Looking straight down at the floor from under the slab.
+    b.camera(camera(Vec3::new(0.0, 0.05, 0.0), -Vec3::Y, Vec3::Z, 10.0));
     let scene = b.load("caustic").unwrap();
     // Shadow rays are blocked by the glass and a light-mapped hit traces nothing further, so
     // with an empty light map (and in None mode) the floor is black...
@@ -368,11 +386,18 @@ fn caustics_are_left_to_the_light_map() {
         let image = draw(&scene, &settings(mode, 16, 4));
         assert_pixels(&image, Rgb::BLACK, 0.0, mode.name());
     }
-    // ...while the path tracer finds the caustic.
-    let image = draw(&scene, &settings(IndirectMode::Path, 16, 64));
-    let (mean, sigma) = mean_and_error(&image.pixels, |p| p.g);
-    eprintln!("caustic under the slab (path): {mean:.4} ± {sigma:.4}");
-    assert!(mean > 10.0 * sigma && mean > 0.0, "{mean} ± {sigma}");
+    // ...while the path tracer finds the caustic, as bright as the closed form says.
+    let t_h = hemispherical_slab_transmittance(ior);
+    let rho = albedo as f64;
+    let expected = rho * le as f64 * t_h / (1.0 - rho * (1.0 - t_h));
+    eprintln!("caustic under the slab: T_h {t_h:.5}, expected radiance {expected:.5}");
+    let image = draw(&scene, &settings(IndirectMode::Path, 32, 64));
+    assert_mean(
+        &image,
+        Rgb::splat(expected as f32),
+        4e-5 * expected,
+        "caustic (path)",
+    );
 }
 
 #[test]

@@ -1,6 +1,7 @@
 //! A χ² goodness-of-fit harness for direction samplers (after Mitsuba's and pbrt's): sample
 //! many directions, bin them over (cos θ, φ) on the sphere, integrate the claimed pdf over each
-//! bin, and test the observed counts against the expected ones.
+//! bin, and test the observed counts against the expected ones; or, for weighted samples, the
+//! weight in each bin against the integral of the density the weights estimate.
 
 use glam::Vec3;
 use std::f64::consts::PI;
@@ -49,31 +50,59 @@ impl Chi2 {
         mut sample: impl FnMut(usize) -> Option<Vec3>,
         pdf: &dyn Fn(Vec3) -> f64,
     ) -> f64 {
-        let mut observed = vec![0.0f64; self.theta_bins * self.phi_bins];
+        self.weighted_p_value(n, |i| sample(i).map(|d| (d, 1.0)), pdf)
+    }
+
+    /// The test for weighted samples (a photon's direction and its flux, say) against the
+    /// density `f` whose integral their weights estimate: the weight falling in a bin, over
+    /// `n`, estimates ∫_bin f dω. Pearson's statistic takes a bin's variance as its expected
+    /// weight times the mean weight of the samples in it, which for equal weights is the count
+    /// test of [`Chi2::p_value`]; bins expected to hold under 5 samples' worth are pooled.
+    pub fn weighted_p_value(
+        &self,
+        n: usize,
+        mut sample: impl FnMut(usize) -> Option<(Vec3, f64)>,
+        f: &dyn Fn(Vec3) -> f64,
+    ) -> f64 {
+        let bins = self.theta_bins * self.phi_bins;
+        let (mut weight, mut square) = (vec![0.0f64; bins], vec![0.0f64; bins]);
+        let mut count = 0usize;
         for i in 0..n {
-            if let Some(d) = sample(i) {
-                observed[self.bin(d)] += 1.0;
+            if let Some((d, w)) = sample(i) {
+                let b = self.bin(d);
+                weight[b] += w;
+                square[b] += w * w;
+                count += 1;
             }
         }
-        let expected: Vec<f64> = self.expected(pdf, 8).iter().map(|e| e * n as f64).collect();
+        // The mean weight of a sample, which makes expected weights into expected counts.
+        let unit = weight.iter().sum::<f64>() / count.max(1) as f64;
+        let expected: Vec<f64> = self.expected(f, 8).iter().map(|e| e * n as f64).collect();
         let (mut chi2, mut dof) = (0.0, 0usize);
-        let (mut pooled_obs, mut pooled_exp) = (0.0, 0.0);
-        for (o, e) in observed.iter().zip(&expected) {
-            if *e < 5.0 {
+        let (mut pooled_obs, mut pooled_exp, mut pooled_square) = (0.0, 0.0, 0.0);
+        for ((o, e), q) in weight.iter().zip(&expected).zip(&square) {
+            if *e < 5.0 * unit {
                 pooled_obs += o;
                 pooled_exp += e;
+                pooled_square += q;
                 continue;
             }
-            chi2 += (o - e) * (o - e) / e;
+            let mean_weight = if *o > 0.0 { q / o } else { unit };
+            chi2 += (o - e) * (o - e) / (e * mean_weight);
             dof += 1;
         }
-        if pooled_exp >= 5.0 {
-            chi2 += (pooled_obs - pooled_exp).powi(2) / pooled_exp;
+        if pooled_exp >= 5.0 * unit {
+            let mean_weight = if pooled_obs > 0.0 {
+                pooled_square / pooled_obs
+            } else {
+                unit
+            };
+            chi2 += (pooled_obs - pooled_exp).powi(2) / (pooled_exp * mean_weight);
             dof += 1;
         } else {
             assert!(
-                pooled_obs <= 5.0 + 5.0 * pooled_exp,
-                "samples where pdf is ~0: {pooled_obs}"
+                pooled_obs <= (5.0 + 5.0 * pooled_exp / unit) * unit,
+                "samples where the density is ~0: {pooled_obs}"
             );
         }
         chi2_survival(chi2, (dof - 1) as f64)

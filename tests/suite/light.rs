@@ -6,9 +6,8 @@ use crate::common::chi2::Chi2;
 use glam::{Vec2, Vec3};
 use kiln::geometry::Triangle;
 use kiln::light::{spot_falloff, AreaLight, BoundingSphere, Light};
-use kiln::math::rng::{Domain, Rng};
 use kiln::math::{sampling, Frame, Rgb};
-use kiln::scene::fixtures::{LightDesc, MaterialDesc, Parallelogram, SceneBuilder};
+use kiln_fixtures::{LightDesc, MaterialDesc, Parallelogram, SceneBuilder, SplitMix64};
 use std::f64::consts::PI;
 
 const SPHERE: BoundingSphere = BoundingSphere {
@@ -277,7 +276,7 @@ fn photon_emission_follows_each_lights_radiant_intensity() {
                 continue;
             }
         };
-        let mut rng = Rng::new(5, Domain::Test, index as u64);
+        let mut rng = SplitMix64::new((5 << 32) | index as u64);
         let (mut sum, mut square) = ([0.0f64; 3], [0.0f64; 3]);
         let p = EMISSION_BINS.weighted_p_value(
             n as usize,
@@ -337,7 +336,7 @@ fn check_directional_emission(
     sphere: BoundingSphere,
     n: u32,
 ) {
-    let mut rng = Rng::new(5, Domain::Test, 1000);
+    let mut rng = SplitMix64::new((5 << 32) | 1000);
     let r = sphere.radius;
     let mut rings = [0u32; 4];
     for _ in 0..n {

@@ -272,7 +272,7 @@ fn spherical_triangle_warp_is_uniform_in_solid_angle() {
             "case {case}"
         );
 
-        let mut rng = Rng::new(9, Domain::Test, case as u64);
+        let mut rng = SplitMix64::new((9 << 32) | case as u64);
         let mut observed = vec![0.0f64; 2 * m * m];
         let (mut sum, mut square) = (0.0f64, 0.0f64);
         for _ in 0..n {

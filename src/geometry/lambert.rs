@@ -3,6 +3,7 @@
 //! and the ray-cast estimator), and the exact unoccluded irradiance from an emitting polygon
 //! that direct lighting scales by a stochastic visibility ratio.
 
+use super::clip::clip_to_half_space;
 use glam::DVec3;
 use std::f64::consts::PI;
 
@@ -59,21 +60,8 @@ pub fn clip_polygon(p: DVec3, clip: &[DVec3], polygon: &[DVec3]) -> Option<Clipp
         // emitter wholly above the receiver's horizon).
         if !a[..count].iter().all(|v| v.dot(*c) >= 0.0) {
             let mut b = [DVec3::ZERO; MAX_CLIPPED];
-            let mut m = 0;
-            for k in 0..count {
-                let (u, v) = (a[k], a[if k + 1 == count { 0 } else { k + 1 }]);
-                let (du, dv) = (u.dot(*c), v.dot(*c));
-                if du >= 0.0 {
-                    b[m] = u;
-                    m += 1;
-                }
-                if (du >= 0.0) != (dv >= 0.0) {
-                    b[m] = u + (v - u) * (du / (du - dv));
-                    m += 1;
-                }
-            }
+            count = clip_to_half_space(&a[..count], &mut b, |v| v.dot(*c));
             a = b;
-            count = m;
         }
         if count < 3 {
             return None;

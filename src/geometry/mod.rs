@@ -11,6 +11,7 @@
 
 mod aabb;
 mod bvh;
+mod clip;
 pub mod lambert;
 mod lanes;
 mod normals;
@@ -20,6 +21,7 @@ mod triangle;
 
 pub use aabb::Aabb;
 pub use bvh::{Bvh, Hit};
+pub use clip::clip_to_half_space;
 pub use normals::vertex_normals;
 pub use ray::Ray;
 pub use surface::{gamma, SurfacePosition};

@@ -18,6 +18,7 @@
 
 use super::form_factors::FormFactors;
 use super::patches::PatchSet;
+use crate::geometry::clip_to_half_space;
 use crate::geometry::lambert::point_to_polygon;
 use crate::math::Frame;
 use crate::scene::Scene;
@@ -378,21 +379,8 @@ impl FaceTarget<'_> {
                 continue;
             }
             let mut out = [Vec3::ZERO; 9];
-            let mut m = 0;
-            for e in 0..count {
-                let (a, b) = (poly[e], poly[(e + 1) % count]);
-                let (da, db) = (self.plane(k, a), self.plane(k, b));
-                if da >= 0.0 {
-                    out[m] = a;
-                    m += 1;
-                }
-                if (da >= 0.0) != (db >= 0.0) {
-                    out[m] = a + (b - a) * (da / (da - db));
-                    m += 1;
-                }
-            }
+            count = clip_to_half_space(&poly[..count], &mut out, |v| self.plane(k, v));
             poly = out;
-            count = m;
             if count < 3 {
                 return;
             }

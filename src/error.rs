@@ -9,6 +9,14 @@ pub enum Error {
     /// The input scene (or another file the user named) cannot be used.
     #[error("{}: {message}", file.display())]
     Input { file: PathBuf, message: String },
+    /// A file the user named (an EXR, a bake's report) cannot be read: `source` keeps the
+    /// cause's type; the message names the file once.
+    #[error("{}: cannot read: {}", file.display(), source.reason())]
+    Unreadable {
+        file: PathBuf,
+        #[source]
+        source: OutputError,
+    },
     /// A command-line setting is out of its range, or would overwrite what kiln did not
     /// write: `flag` is the flag as the CLI spells it (`--patch-size`), `message` says what
     /// it must be and what it got.
@@ -30,6 +38,14 @@ impl Error {
         Error::Input {
             file: file.to_path_buf(),
             message: message.into(),
+        }
+    }
+
+    /// Reading `file` failed for `source`.
+    pub fn unreadable(file: &Path, source: OutputError) -> Error {
+        Error::Unreadable {
+            file: file.to_path_buf(),
+            source,
         }
     }
 
@@ -71,7 +87,7 @@ impl Error {
     /// else.
     pub fn exit_code(&self) -> i32 {
         match self {
-            Error::Input { .. } | Error::Setting { .. } => 2,
+            Error::Input { .. } | Error::Unreadable { .. } | Error::Setting { .. } => 2,
             Error::Output { .. } => 1,
         }
     }

@@ -17,7 +17,7 @@
 //! on reload.
 
 use crate::error::{Error, Result};
-use crate::output::{occupant, Occupant};
+use crate::output::{occupant, Occupant, OutputError};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{Ipv4Addr, SocketAddr, TcpListener, TcpStream};
 use std::path::{Component, Path, PathBuf};
@@ -74,7 +74,7 @@ impl Site {
                 format!("{what} (`kiln bake [SCENE] [--out DIR]` makes one)"),
             )
         };
-        match occupant(bake).map_err(|e| Error::input(bake, e.to_string()))? {
+        match occupant(bake).map_err(|e| Error::unreadable(bake, OutputError::io(bake, e)))? {
             Occupant::KilnBake => {}
             Occupant::Nothing if !bake.exists() => return Err(not_a_bake("no such folder")),
             Occupant::Nothing => return Err(not_a_bake("empty folder, not a kiln bake")),
@@ -96,7 +96,7 @@ impl Site {
         }
         let canonical = |path: &Path| {
             path.canonicalize()
-                .map_err(|e| Error::input(path, e.to_string()))
+                .map_err(|e| Error::unreadable(path, OutputError::io(path, e)))
         };
         Ok(Site {
             viewer: canonical(viewer)?,

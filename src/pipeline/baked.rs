@@ -62,7 +62,7 @@ impl BakedAtlas {
                 .dir
                 .join(method)
                 .join(format!("{}{suffix}.exr", component.name()));
-            let img = output::read_exr(&path).map_err(|e| Error::input(&path, e.to_string()))?;
+            let img = output::read_exr(&path).map_err(|e| Error::unreadable(&path, e))?;
             if (img.width, img.height) != (atlas.width, atlas.height) {
                 return Err(Error::input(
                     &path,

@@ -271,8 +271,8 @@ pub fn run_render(opts: &RenderOptions, progress: &mut Progress) -> Result<Vec<P
 /// `kiln compare-images`: a false-colour relative-difference PNG of two EXRs and its mean and
 /// RMS relative difference.
 pub fn compare_images(a: &Path, b: &Path, out: &Path) -> Result<crate::output::DifferenceStats> {
-    let ia = output::read_exr(a).map_err(|e| Error::input(a, e.to_string()))?;
-    let ib = output::read_exr(b).map_err(|e| Error::input(b, e.to_string()))?;
+    let ia = output::read_exr(a).map_err(|e| Error::unreadable(a, e))?;
+    let ib = output::read_exr(b).map_err(|e| Error::unreadable(b, e))?;
     let diff = output::false_colour_relative_difference(&ia, &ib)
         .map_err(|e| Error::input(a, e.to_string()))?;
     output::encode_png_srgb8(out, &diff.image).map_err(|e| Error::output(out, e))?;

@@ -14,7 +14,7 @@ use crate::lightmap::lookup::TriangleUv;
 use crate::lightmap::quality::MapQuality;
 use crate::lightmap::AtlasSettings;
 use crate::math::rng::mix64;
-use crate::output::{self, LightmapEncoding, Plot, ReportPage, Series, Table};
+use crate::output::{self, LightmapEncoding, OutputError, Plot, ReportPage, Series, Table};
 use crate::photon::TraceStats;
 use crate::probe::ProbeSettings;
 use crate::radiosity::RadiosityStats;
@@ -186,7 +186,7 @@ impl Report {
     pub fn read(dir: &Path) -> Result<Report> {
         let path = dir.join(REPORT_FILE);
         let text = std::fs::read_to_string(&path)
-            .map_err(|e| Error::input(&path, format!("cannot read: {e}")))?;
+            .map_err(|e| Error::unreadable(&path, OutputError::io(&path, e)))?;
         serde_json::from_str(&text)
             .map_err(|e| Error::input(&path, format!("not a kiln bake report: {e}")))
     }

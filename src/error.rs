@@ -15,7 +15,7 @@ pub enum Error {
     Unreadable {
         file: PathBuf,
         #[source]
-        source: OutputError,
+        source: Box<OutputError>,
     },
     /// A command-line setting is out of its range, or would overwrite what kiln did not
     /// write: `flag` is the flag as the CLI spells it (`--patch-size`), `message` says what
@@ -29,7 +29,7 @@ pub enum Error {
     Output {
         path: PathBuf,
         #[source]
-        source: OutputError,
+        source: Box<OutputError>,
     },
 }
 
@@ -45,7 +45,7 @@ impl Error {
     pub fn unreadable(file: &Path, source: OutputError) -> Error {
         Error::Unreadable {
             file: file.to_path_buf(),
-            source,
+            source: Box::new(source),
         }
     }
 
@@ -53,7 +53,7 @@ impl Error {
     pub fn output(path: &Path, source: OutputError) -> Error {
         Error::Output {
             path: path.to_path_buf(),
-            source,
+            source: Box::new(source),
         }
     }
 

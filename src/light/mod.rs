@@ -123,19 +123,16 @@ pub struct Emission {
     pub origin_error: Vec3,
 }
 
-/// Light arriving at a receiving point from one sample of a light.
+/// Light arriving at a receiving point from a punctual or directional light.
 #[derive(Clone, Copy, Debug)]
 pub struct IncidentSample {
     /// Unit direction from the receiver towards the light.
     pub wi: Vec3,
-    /// Point on the light (for the shadow ray); for directional lights a point beyond the scene.
+    /// The light's position (the shadow ray's end, exact); for directional lights a point
+    /// beyond the scene.
     pub position: Vec3,
-    /// Normal at the light sample (area lights), zero for punctual lights.
-    pub light_normal: Vec3,
-    /// Error bound of `position`.
-    pub position_error: Vec3,
-    /// Irradiance per unit receiver cosine, divided by the sample pdf (W/m²): the receiver's
-    /// irradiance estimate is `contribution · cos θ_receiver` when the shadow ray is clear.
+    /// Irradiance per unit receiver cosine (W/m²): the receiver's irradiance is
+    /// `contribution · cos θ_receiver` when the shadow ray is clear.
     pub contribution: Rgb,
 }
 
@@ -243,15 +240,9 @@ impl Light {
         }
     }
 
-    /// Samples the light arriving at point `p` from this light, using `u` in [0,1)² for area
-    /// lights. `None` when this light cannot reach `p` (behind an emitter, outside a cone).
-    pub fn sample_incident(
-        &self,
-        p: Vec3,
-        u: Vec2,
-        bounds: BoundingSphere,
-        textures: &[Texture],
-    ) -> Option<IncidentSample> {
+    /// The light arriving at point `p` from this punctual or directional light (one direction
+    /// each). `None` when it cannot reach `p` (outside a spot's cone), and for area lights.
+    pub fn sample_incident(&self, p: Vec3, bounds: BoundingSphere) -> Option<IncidentSample> {
         match self {
             Light::Point {
                 position,
@@ -279,38 +270,12 @@ impl Light {
                 Some(IncidentSample {
                     wi: -*direction,
                     position: p - *direction * far,
-                    light_normal: Vec3::ZERO,
-                    position_error: Vec3::ZERO,
                     contribution: *irradiance,
                 })
             }
-            Light::Area(a) => {
-                let (b1, b2) = sampling::uniform_triangle(u);
-                let sp = a.triangle.surface_point(b1, b2);
-                let d = sp.p - p;
-                let dist2 = d.length_squared();
-                if dist2 == 0.0 {
-                    return None;
-                }
-                let wi = d / dist2.sqrt();
-                let cos_light = -wi.dot(a.normal);
-                if cos_light <= 0.0 && !a.two_sided {
-                    return None;
-                }
-                let cos_light = cos_light.abs();
-                if cos_light == 0.0 {
-                    return None;
-                }
-                // Area pdf 1/A converted to solid angle: d²/(A cos_l).
-                let pdf = dist2 / (a.area * cos_light);
-                Some(IncidentSample {
-                    wi,
-                    position: sp.p,
-                    light_normal: a.normal,
-                    position_error: sp.error,
-                    contribution: a.radiance_at(textures, b1, b2) / pdf,
-                })
-            }
+            // An area light has no single direction: `Scene::direct_irradiance` integrates it
+            // analytically.
+            Light::Area(_) => None,
         }
     }
 
@@ -339,8 +304,6 @@ fn punctual_incident(p: Vec3, position: Vec3, intensity: Rgb) -> Option<Incident
     Some(IncidentSample {
         wi: d / dist2.sqrt(),
         position,
-        light_normal: Vec3::ZERO,
-        position_error: Vec3::ZERO,
         contribution: intensity / dist2,
     })
 }

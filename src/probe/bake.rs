@@ -103,8 +103,7 @@ impl ProbeLight<'_> {
         }
         let mut sh = sum.scaled(4.0 * PI / n as f32);
         for light in &self.delta_lights {
-            let Some(s) = light.sample_incident(p, Vec2::ZERO, self.sphere, &self.scene.textures)
-            else {
+            let Some(s) = light.sample_incident(p, self.sphere) else {
                 continue;
             };
             *rays += 1;

@@ -120,7 +120,7 @@ impl Scene {
         let sphere = self.bounding_sphere();
         let mut direct = DirectLight::default();
         for light in self.lights.iter().filter(|l| l.is_delta()) {
-            if let Some(s) = light.sample_incident(at.p, Vec2::ZERO, sphere, &self.textures) {
+            if let Some(s) = light.sample_incident(at.p, sphere) {
                 direct.add(self.shadowed(at, ng, ns, &s));
             }
         }
@@ -268,7 +268,7 @@ impl Scene {
         if cos <= 0.0 || s.wi.dot(ng) <= 0.0 {
             return DirectLight::default();
         }
-        let (ray, t_max) = at.spawn_segment(ng, s.position, s.position_error, s.light_normal);
+        let (ray, t_max) = at.spawn_segment(ng, s.position, Vec3::ZERO, Vec3::ZERO);
         let irradiance = if self.unoccluded(&ray, t_max) {
             s.contribution * cos
         } else {

@@ -15,6 +15,27 @@ const SPHERE: BoundingSphere = BoundingSphere {
     radius: 1.0,
 };
 
+/// The light arriving at `p` from `light`: its direction and the irradiance per unit
+/// receiver cosine over the sample's pdf. Punctual and directional lights through the
+/// library; an area light by a point drawn uniformly in area by `u` (pdf 1/A, that is
+/// d²/(A cos θ_light) in solid angle), written out here as an independent estimator.
+fn incident(light: &Light, p: Vec3, u: Vec2) -> Option<(Vec3, Rgb)> {
+    let Light::Area(a) = light else {
+        return light.sample_incident(p, SPHERE).map(|s| (s.wi, s.contribution));
+    };
+    let (b1, b2) = sampling::uniform_triangle(u);
+    let t = &a.triangle;
+    let q = t.v0 + (t.v1 - t.v0) * b1 + (t.v2 - t.v0) * b2;
+    let d = q - p;
+    let dist2 = d.length_squared();
+    let wi = d / dist2.sqrt();
+    let cos_light = -wi.dot(a.normal);
+    if dist2 == 0.0 || cos_light == 0.0 || (cos_light < 0.0 && !a.two_sided) {
+        return None;
+    }
+    Some((wi, a.radiance_at(&[], b1, b2) * a.area * cos_light.abs() / dist2))
+}
+
 /// Flux through a sphere of radius `r` around the origin: ∮ E·n dA from the incident samples,
 /// over an R2 point set on the sphere (and `area_samples` light samples per point).
 fn flux_through_sphere(light: &Light, r: f32, points: u32, area_samples: u32) -> Rgb {
@@ -24,10 +45,10 @@ fn flux_through_sphere(light: &Light, r: f32, points: u32, area_samples: u32) ->
         let p = n_out * r;
         for j in 0..area_samples {
             let u = sampling::r2(j, Vec2::new(0.3, 0.2));
-            if let Some(s) = light.sample_incident(p, u, SPHERE, &[]) {
+            if let Some((wi, contribution)) = incident(light, p, u) {
                 // Flux leaving through the surface element: light arrives from inside.
-                let cos = s.wi.dot(-n_out).max(0.0);
-                sum += s.contribution * cos / area_samples as f32;
+                let cos = wi.dot(-n_out).max(0.0);
+                sum += contribution * cos / area_samples as f32;
             }
         }
     }

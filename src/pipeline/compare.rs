@@ -126,61 +126,19 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<CompareSummary
     }
     let atlas = BakedAtlas::new(&scene, dir, &report)?;
     let layout = atlas.scene_atlas.texels(&scene, 1, &|_| {});
-    let first_page = |pixels: &[[f32; 4]]| RgbaImage {
-        width: atlas.scene_atlas.atlas.width,
-        height: atlas.scene_atlas.atlas.height,
-        pixels: pixels[..atlas.page_texels()].to_vec(),
-    };
     // Written into a temporary folder and renamed into place when complete; the summary names
     // the files where they end up.
     let folder = dir.join("compare");
     let out = OutputDir::create(&folder).map_err(|e| Error::output(&folder, e))?;
     let file = |name: &str| (out.join(name), folder.join(name));
-
-    let compare = |c: Component| -> Result<ComponentComparison> {
-        let photon_pixels = atlas.read("photon", c)?;
-        let radiosity_pixels = atlas.read("radiosity", c)?;
-        let (photon, radiosity) = (first_page(&photon_pixels), first_page(&radiosity_pixels));
-        let diff = output::false_colour_relative_difference(&photon, &radiosity)
-            .map_err(|e| Error::input(dir, e.to_string()))?;
-        let (png, false_colour) = file(&format!("{}.png", c.name()));
-        output::encode_png_srgb8(&png, &diff.image).map_err(|e| Error::output(&png, e))?;
-        let (by_mesh, by_material, all) = group_texels(&scene, &layout, &photon, &radiosity);
-        let groups =
-            |m: BTreeMap<String, Accumulator>| m.into_iter().map(|(k, a)| (k, a.group())).collect();
-
-        let views = [
-            lightmap_view(&scene, &atlas.lookup(photon_pixels), VIEW_WIDTH),
-            lightmap_view(&scene, &atlas.lookup(radiosity_pixels), VIEW_WIDTH),
-        ];
-        let diff = output::false_colour_relative_difference(&views[0], &views[1])
-            .map_err(|e| Error::input(dir, e.to_string()))?;
-        let (png, camera_false_colour) = file(&format!("camera-{}.png", c.name()));
-        output::encode_png_srgb8(&png, &diff.image).map_err(|e| Error::output(&png, e))?;
-        // Σ photon / Σ radiosity luminance over the pixels both views cover: how much
-        // brighter the photon map makes the picture.
-        let (sum_photon, sum_radiosity) = views[0]
-            .pixels
-            .iter()
-            .zip(&views[1].pixels)
-            .filter(|(a, b)| a[3] > 0.0 && b[3] > 0.0)
-            .fold((0.0, 0.0), |(x, y), (a, b)| {
-                (x + pixel_luminance(a), y + pixel_luminance(b))
-            });
-        Ok(ComponentComparison {
-            all: all.group(),
-            by_mesh: groups(by_mesh),
-            by_material: groups(by_material),
-            false_colour,
-            camera: CameraComparison {
-                false_colour: camera_false_colour,
-                mean_ratio: sum_photon / sum_radiosity,
-                mean_relative_difference: diff.stats.mean,
-                rms_relative_difference: diff.stats.rms,
-                pixels: diff.stats.compared_texels,
-            },
-        })
+    let inputs = ComparisonInputs {
+        dir,
+        scene: &scene,
+        atlas: &atlas,
+        layout: &layout,
+        file: &file,
     };
+
     let mut plots = Vec::new();
     for plot in report.plots() {
         let (path, shown) = file(&format!("{}.svg", plot.name));
@@ -189,9 +147,9 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<CompareSummary
     }
     let summary = CompareSummary {
         scene: scene.name.clone(),
-        direct: compare(Component::Direct)?,
-        indirect: compare(Component::Indirect)?,
-        total: compare(Component::Total)?,
+        direct: compare_component(&inputs, Component::Direct)?,
+        indirect: compare_component(&inputs, Component::Indirect)?,
+        total: compare_component(&inputs, Component::Total)?,
         outside_radiosity_model: specular_meshes(&scene),
         plots,
         photon_convergence: report.photon_convergence.clone(),
@@ -202,6 +160,91 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<CompareSummary
     report.write_html(dir)?;
     progress.finish(stage);
 
+    print_summary(&summary, progress);
+    Ok(summary)
+}
+
+/// What every component's comparison reads: the bake, its scene and atlas, and where files go
+/// (`file(name)` is the path to write and the path to name in the summary).
+struct ComparisonInputs<'a> {
+    dir: &'a Path,
+    scene: &'a Scene,
+    atlas: &'a BakedAtlas,
+    layout: &'a crate::lightmap::TexelLayout,
+    file: &'a dyn Fn(&str) -> (PathBuf, PathBuf),
+}
+
+impl ComparisonInputs<'_> {
+    /// The first atlas page of `pixels` (all pages, page after page) as an image.
+    fn first_page(&self, pixels: &[[f32; 4]]) -> RgbaImage {
+        RgbaImage {
+            width: self.atlas.scene_atlas.atlas.width,
+            height: self.atlas.scene_atlas.atlas.height,
+            pixels: pixels[..self.atlas.page_texels()].to_vec(),
+        }
+    }
+}
+
+/// Photon against radiosity for light component `c`: per group in atlas space, and seen from
+/// the camera; writes the two false-colour maps.
+fn compare_component(inputs: &ComparisonInputs, c: Component) -> Result<ComponentComparison> {
+    let photon_pixels = inputs.atlas.read("photon", c)?;
+    let radiosity_pixels = inputs.atlas.read("radiosity", c)?;
+    let photon = inputs.first_page(&photon_pixels);
+    let radiosity = inputs.first_page(&radiosity_pixels);
+    let diff = output::false_colour_relative_difference(&photon, &radiosity)
+        .map_err(|e| Error::input(inputs.dir, e.to_string()))?;
+    let (png, false_colour) = (inputs.file)(&format!("{}.png", c.name()));
+    output::encode_png_srgb8(&png, &diff.image).map_err(|e| Error::output(&png, e))?;
+    let (by_mesh, by_material, all) =
+        group_texels(inputs.scene, inputs.layout, &photon, &radiosity);
+    let groups =
+        |m: BTreeMap<String, Accumulator>| m.into_iter().map(|(k, a)| (k, a.group())).collect();
+
+    let views = [
+        lightmap_view(
+            inputs.scene,
+            &inputs.atlas.lookup(photon_pixels),
+            VIEW_WIDTH,
+        ),
+        lightmap_view(
+            inputs.scene,
+            &inputs.atlas.lookup(radiosity_pixels),
+            VIEW_WIDTH,
+        ),
+    ];
+    let diff = output::false_colour_relative_difference(&views[0], &views[1])
+        .map_err(|e| Error::input(inputs.dir, e.to_string()))?;
+    let (png, camera_false_colour) = (inputs.file)(&format!("camera-{}.png", c.name()));
+    output::encode_png_srgb8(&png, &diff.image).map_err(|e| Error::output(&png, e))?;
+    // Σ photon / Σ radiosity luminance over the pixels both views cover: how much
+    // brighter the photon map makes the picture.
+    let (sum_photon, sum_radiosity) = views[0]
+        .pixels
+        .iter()
+        .zip(&views[1].pixels)
+        .filter(|(a, b)| a[3] > 0.0 && b[3] > 0.0)
+        .fold((0.0, 0.0), |(x, y), (a, b)| {
+            (x + pixel_luminance(a), y + pixel_luminance(b))
+        });
+    Ok(ComponentComparison {
+        all: all.group(),
+        by_mesh: groups(by_mesh),
+        by_material: groups(by_material),
+        false_colour,
+        camera: CameraComparison {
+            false_colour: camera_false_colour,
+            mean_ratio: sum_photon / sum_radiosity,
+            mean_relative_difference: diff.stats.mean,
+            rms_relative_difference: diff.stats.rms,
+            pixels: diff.stats.compared_texels,
+        },
+    })
+}
+
+/// The comparison as a table on the terminal: mean ratios per mesh and component, the camera
+/// views, the photon study, and what radiosity does not model.
+fn print_summary(summary: &CompareSummary, progress: &Progress) {
     progress.note(&format!(
         "{:<24} {:>10} {:>10} {:>10}",
         "photon / radiosity", "direct", "indirect", "total"
@@ -252,7 +295,7 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<CompareSummary
             ));
         }
     }
-    let specular = specular_meshes(&scene);
+    let specular = &summary.outside_radiosity_model;
     if !specular.is_empty() {
         progress.note(&format!(
             "note: radiosity does not model mirrors and glass ({}); their caustics and \
@@ -260,7 +303,6 @@ pub fn run_compare(dir: &Path, progress: &mut Progress) -> Result<CompareSummary
             specular.join(", ")
         ));
     }
-    Ok(summary)
 }
 
 /// Rec. 709 luminance of an RGBA pixel's colour.

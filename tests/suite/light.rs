@@ -21,7 +21,9 @@ const SPHERE: BoundingSphere = BoundingSphere {
 /// d²/(A cos θ_light) in solid angle), written out here as an independent estimator.
 fn incident(light: &Light, p: Vec3, u: Vec2) -> Option<(Vec3, Rgb)> {
     let Light::Area(a) = light else {
-        return light.sample_incident(p, SPHERE).map(|s| (s.wi, s.contribution));
+        return light
+            .sample_incident(p, SPHERE)
+            .map(|s| (s.wi, s.contribution));
     };
     let (b1, b2) = sampling::uniform_triangle(u);
     let t = &a.triangle;
@@ -33,7 +35,10 @@ fn incident(light: &Light, p: Vec3, u: Vec2) -> Option<(Vec3, Rgb)> {
     if dist2 == 0.0 || cos_light == 0.0 || (cos_light < 0.0 && !a.two_sided) {
         return None;
     }
-    Some((wi, a.radiance_at(&[], b1, b2) * a.area * cos_light.abs() / dist2))
+    Some((
+        wi,
+        a.radiance_at(&[], b1, b2) * a.area * cos_light.abs() / dist2,
+    ))
 }
 
 /// Flux through a sphere of radius `r` around the origin: ∮ E·n dA from the incident samples,

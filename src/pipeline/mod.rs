@@ -26,7 +26,7 @@ pub use unwrap::{unwrap, SceneAtlas};
 
 use crate::error::{Error, Result};
 use crate::lightmap::bake::{bake, BakeSettings, Component, Lightmap};
-use crate::lightmap::lookup::LightmapLookup;
+use crate::lightmap::lookup::{LightmapLookup, TriangleUv};
 use crate::lightmap::quality::{MapQuality, SeamTriangle};
 use crate::lightmap::{AtlasSettings, TexelLayout, DEFAULT_TEXELS_PER_UNIT};
 use crate::math::Rgb;
@@ -255,6 +255,8 @@ struct BakeInputs<'a> {
     quality: QualitySettings,
     scene: &'a Scene,
     scene_atlas: &'a SceneAtlas,
+    /// Per scene triangle, where it lies in the atlas (computed once for every step).
+    triangle_uvs: Vec<Option<TriangleUv>>,
     layout: &'a TexelLayout,
     atlas_settings: AtlasSettings,
     bake_settings: BakeSettings,
@@ -306,6 +308,7 @@ fn bake_into(
         quality,
         scene,
         scene_atlas: &scene_atlas,
+        triangle_uvs: scene_atlas.triangle_uvs(scene),
         layout: &layout,
         atlas_settings,
         bake_settings: BakeSettings {
@@ -423,7 +426,7 @@ fn atlas_report(inputs: &BakeInputs) -> AtlasReport {
         covered_texels: covered,
         coverage: covered as f64 / layout.texel_count().max(1) as f64,
         samples: layout.samples.len(),
-        uv_digest: uv_digest(&inputs.scene_atlas.triangle_uvs(inputs.scene)),
+        uv_digest: uv_digest(&inputs.triangle_uvs),
     }
 }
 
@@ -502,7 +505,7 @@ fn photon_study(
         radiosity.width,
         radiosity.height,
         radiosity.rgba(Component::Indirect, inputs.atlas_settings.padding),
-        inputs.scene_atlas.triangle_uvs(inputs.scene),
+        inputs.triangle_uvs.clone(),
     );
     let points = compare::photon_convergence(
         inputs.scene,
@@ -572,7 +575,7 @@ fn bake_probes(
         map.width,
         map.height,
         map.rgba(Component::Total, inputs.atlas_settings.padding),
-        inputs.scene_atlas.triangle_uvs(scene),
+        inputs.triangle_uvs.clone(),
     );
     let settings = ProbeSettings {
         max_probes: inputs.opts.max_probes,
@@ -642,9 +645,9 @@ fn drop_non_finite(map: &mut Lightmap, method: &str, progress: &Progress) -> usi
 /// The map-quality figures of a baked light map ([`crate::lightmap::quality`]).
 fn map_quality(inputs: &BakeInputs, map: &Lightmap) -> MapQuality {
     let triangles: Vec<Option<SeamTriangle>> = inputs
-        .scene_atlas
-        .triangle_uvs(inputs.scene)
-        .into_iter()
+        .triangle_uvs
+        .iter()
+        .copied()
         .zip(&inputs.scene.triangles)
         .map(|(uv, t)| {
             uv.map(|uv| SeamTriangle {

@@ -1,10 +1,11 @@
 //! The `kiln` command line: parses arguments, runs the pipeline, prints errors on one line.
 
 use clap::{Parser, Subcommand};
+use kiln::lightmap::tiles::Shard;
 use kiln::output::LightmapEncoding;
 use kiln::pipeline::{
-    self, BakeOptions, CameraChoice, Method, PhotonIndirect, Progress, Quality, RenderIndirect,
-    RenderOptions,
+    self, BakeOptions, CameraChoice, Method, Outcome, PhotonIndirect, Progress, Quality,
+    RenderIndirect, RenderOptions,
 };
 use kiln::radiosity::{FormFactorMethod, Solver};
 use std::ffi::OsString;
@@ -172,6 +173,27 @@ enum Command {
   kiln diff baked/level/render.exr reference.exr"
     )]
     Render(RenderArgs),
+    /// Make the bake from the shards that `kiln bake --shard I/N` wrote (the same bits as one
+    /// bake on one machine).
+    #[command(after_help = "Examples:
+  kiln bake level.glb --shard 0/2 --out shards/0    on one machine
+  kiln bake level.glb --shard 1/2 --out shards/1    on another
+  kiln merge shards/0 shards/1 --out baked/level    the outputs, from both")]
+    Merge {
+        /// The shards' folders, all N of them.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        /// Output folder [default: baked/<scene name>/]; replaces only an empty folder or an
+        /// earlier bake, unless --force.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Replace --out even when it is a file or a folder that kiln did not write.
+        #[arg(long)]
+        force: bool,
+        /// Print the report to stdout when done.
+        #[arg(long)]
+        json: bool,
+    },
     /// Compare the photon and radiosity light maps of a `--method both` bake, texel by texel.
     Compare {
         /// A baked folder, e.g. baked/cornell-box.
@@ -307,7 +329,31 @@ struct BakeArgs {
     /// Print the report (what report.json holds) to stdout when the bake is done.
     #[arg(long)]
     json: bool,
+    /// Bake only share I of N (0 ≤ I < N) of the light-map tiles, into --out as a shard
+    /// folder; `kiln merge` makes the bake from all N shards.
+    #[arg(long, value_parser = parse_shard, allow_hyphen_values = true)]
+    shard: Option<Shard>,
+    /// Continue an interrupted bake of the same scene and settings from the tiles it finished
+    /// (kept in .<out name>.checkpoint beside --out); the result is the same bits.
+    #[arg(long)]
+    resume: bool,
 }
+
+/// `--shard I/N`.
+fn parse_shard(text: &str) -> Result<Shard, String> {
+    let bad = || format!("must be I/N with whole numbers 0 ≤ I < N ≤ {MAX_SHARDS} (got {text})");
+    let (i, n) = text.split_once('/').ok_or_else(bad)?;
+    let (index, count) = (i.trim().parse::<u32>(), n.trim().parse::<u32>());
+    match (index, count) {
+        (Ok(index), Ok(count)) if index < count && count <= MAX_SHARDS => {
+            Ok(Shard { index, count })
+        }
+        _ => Err(bad()),
+    }
+}
+
+/// Most shards of one bake.
+const MAX_SHARDS: u32 = 65_536;
 
 /// A count such as `--photons`: an integer, or a whole number in scientific notation (`1e6`).
 fn parse_count(text: &str) -> Result<u64, String> {
@@ -448,6 +494,8 @@ impl BakeArgs {
             glb_encoding: self.glb_encoding.into(),
             probes: self.probes,
             max_probes: self.max_probes,
+            shard: self.shard,
+            resume: self.resume,
             ..BakeOptions::new(self.scene.clone())
         }
     }
@@ -535,6 +583,31 @@ fn main() -> ExitCode {
     }
 }
 
+/// The last line of a bake, merge or shard, which says `done` (and with `json` the report or
+/// manifest on stdout).
+fn print_baked(baked: &pipeline::Baked, done: &str, json: bool, quiet: bool) -> anyhow::Result<()> {
+    let (text, summary) = match &baked.outcome {
+        Outcome::Bake(report) => (
+            serde_json::to_string_pretty(report)?,
+            format!("{done} in {:.2} s", report.seconds),
+        ),
+        Outcome::Shard(manifest) => (
+            serde_json::to_string_pretty(manifest)?,
+            format!(
+                "{done}: shard {}/{} ({} tiles) in {:.2} s",
+                manifest.shard.index, manifest.shard.count, manifest.tiles, manifest.seconds
+            ),
+        ),
+    };
+    if json {
+        println!("{text}");
+    }
+    if !quiet {
+        eprintln!("{summary} -> {}", baked.out.display());
+    }
+    Ok(())
+}
+
 fn run(cli: Cli) -> anyhow::Result<()> {
     pipeline::validate_threads(cli.threads)?;
     if let Some(n) = cli.threads {
@@ -557,17 +630,19 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             opts.validate()?;
             let mut progress = Progress::new(cli.quiet);
             let baked = pipeline::run_bake(&opts, &mut progress)?;
-            if args.json {
-                println!("{}", serde_json::to_string_pretty(&baked.report)?);
-            }
-            if !cli.quiet {
-                eprintln!(
-                    "baked {} in {:.2} s -> {}",
-                    opts.scene.display(),
-                    baked.report.seconds,
-                    baked.out.display()
-                );
-            }
+            let done = format!("baked {}", opts.scene.display());
+            print_baked(&baked, &done, args.json, cli.quiet)?;
+        }
+        Command::Merge {
+            shards,
+            out,
+            force,
+            json,
+        } => {
+            let mut progress = Progress::new(cli.quiet);
+            let baked = pipeline::run_merge(&shards, out, force, &mut progress)?;
+            let done = format!("merged {} shards", shards.len());
+            print_baked(&baked, &done, json, cli.quiet)?;
         }
         Command::Render(args) => {
             let opts = RenderOptions::from(args);

@@ -79,6 +79,13 @@ impl Site {
             Occupant::Nothing if !bake.exists() => return Err(not_a_bake("no such folder")),
             Occupant::Nothing => return Err(not_a_bake("empty folder, not a kiln bake")),
             Occupant::File => return Err(not_a_bake("a file, not a kiln bake folder")),
+            Occupant::KilnShard => {
+                return Err(Error::input(
+                    bake,
+                    "one shard of a bake, not a bake (`kiln merge` makes the bake from all \
+                     of them)",
+                ))
+            }
             Occupant::ForeignFolder => {
                 return Err(not_a_bake(
                     "not a kiln bake (no report.json with kiln's scene and atlas)",

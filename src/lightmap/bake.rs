@@ -3,35 +3,26 @@
 //! The estimator (photon maps or radiosity, wired in `pipeline`) answers three questions at a
 //! texel sample: the direct irradiance (shadow rays), a *sharp* indirect part evaluated at
 //! every texel (caustics), and a *smooth* indirect part (final gathering) that is expensive and
-//! varies slowly, so it is computed at a sparse set of texels and interpolated — an irradiance
-//! cache in texel space (Ward et al. 1988, with Tabellion and Lamorlette's weights):
-//!
-//! 1. seed records on a grid of every `cache_spacing`-th texel;
-//! 2. texels that no record covers validly get records of their own, on grids of half the
-//!    spacing, then a quarter, down to every texel, each level seeing the records of the
-//!    coarser ones; so records concentrate where the indirect light changes fast — near
-//!    contacts and corners, where the gather rays' harmonic mean distance is short — and a
-//!    chart smaller than the seed grid gets a record or two rather than one per texel;
-//! 3. every texel interpolates the valid records around it (weight 1 − ε/a with Ward's error
-//!    ε = |p − pᵢ|/Rᵢ + √(1 − n·nᵢ)), which also averages away much of the gather noise.
-//!
-//! Records interpolate with Ward's weight times a tent over the seed window (zero at its
-//! edge), so a record's influence fades out instead of ending at the window's border: without
-//! the tent, texels `cache_spacing` apart saw different record sets and the map showed steps
-//! every few texels.
+//! varies slowly, so it is computed at a sparse set of texels and interpolated through the
+//! irradiance cache in texel space ([`super::cache`]).
 //!
 //! Every texel is baked twice, as two independent **half-bakes** (their own random streams and
 //! irradiance caches; the estimator is given half the rays), and stores their mean: the
 //! difference of the halves measures each texel's noise ([`super::quality`]) at no extra cost.
 //!
-//! Each texel and each record draws from its own random stream, and record placement depends
-//! only on the seed grid, so the bake is bit-identical whatever the thread count.
+//! The atlas is baked in [`tiles`](super::tiles), a band of tiles at a time. Each texel and
+//! each record draws from its own random stream, and record placement depends only on the
+//! seed grid and the records within a few rows, so the bake is bit-identical whatever the
+//! thread count, and whichever tiles are baked together ([`bake_tiles`]): a bake can be
+//! resumed from finished tiles or shared out among machines.
 
+use super::cache::{self, Region};
 use super::texels::{TexelLayout, TexelSample};
+use super::tiles::{HalfBakes, TileBake, TileGrid, TILE_ROWS};
 use crate::math::rng::{Domain, Rng};
 use crate::math::Rgb;
-use glam::Vec3;
 use rayon::prelude::*;
+use std::ops::Range;
 
 /// A smooth indirect estimate and where it may be reused.
 #[derive(Clone, Copy, Debug)]
@@ -139,6 +130,54 @@ impl Lightmap {
     }
 }
 
+impl Lightmap {
+    /// The light map of `layout` from every one of its tiles (in any order): each texel the
+    /// mean of its half-bakes, with their difference as its noise; and the bake's counts.
+    ///
+    /// # Panics
+    /// If a tile is missing or does not match the layout.
+    pub fn from_tiles(layout: &TexelLayout, tiles: &[TileBake]) -> (Lightmap, BakeStats) {
+        let n = layout.texel_count();
+        let grid = TileGrid::new(layout);
+        let mut map = Lightmap {
+            width: layout.width,
+            height: layout.height,
+            pages: layout.pages,
+            direct: vec![Rgb::BLACK; n],
+            indirect: vec![Rgb::BLACK; n],
+            noise: vec![0.0; n],
+            covered: (0..n).map(|i| layout.is_covered(i)).collect(),
+        };
+        let mut seen = vec![false; grid.count() as usize];
+        let mut cache_records = 0;
+        for tile in tiles {
+            seen[tile.tile as usize] = true;
+            cache_records += tile.cache_records as usize;
+            let covered = grid.texels(tile.tile).filter(|&i| map.covered[i]);
+            let mut count = 0;
+            for (i, t) in covered.zip(&tile.texels) {
+                count += 1;
+                map.direct[i] = t.direct[0] * 0.5 + t.direct[1] * 0.5;
+                map.indirect[i] = t.indirect[0] * 0.5 + t.indirect[1] * 0.5;
+                let half_total = |h: usize| (t.direct[h] + t.indirect[h]).luminance();
+                let (a, b) = (half_total(0), half_total(1));
+                if a + b > 0.0 {
+                    map.noise[i] = (a - b).abs() / (a + b);
+                }
+            }
+            assert_eq!(count, tile.texels.len(), "tile {} does not fit", tile.tile);
+        }
+        assert!(seen.iter().all(|&s| s), "a tile is missing");
+        let stats = BakeStats {
+            covered_texels: map.covered.iter().filter(|&&c| c).count(),
+            samples: layout.samples.len(),
+            cache_records,
+            tiles_read: 0,
+        };
+        (map, stats)
+    }
+}
+
 /// Counts from one bake, for the report.
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct BakeStats {
@@ -146,54 +185,93 @@ pub struct BakeStats {
     pub samples: usize,
     /// Irradiance-cache records computed (seeds + refinements); 0 when not cached.
     pub cache_records: usize,
-}
-
-/// One irradiance-cache record.
-#[derive(Clone, Copy, Debug)]
-struct Record {
-    p: Vec3,
-    n: Vec3,
-    e: Rgb,
-    /// Validity radius in metres (the clamped harmonic mean distance).
-    r: f32,
+    /// Tiles read from a checkpoint (`--resume`) or from shards (`kiln merge`) instead of
+    /// baked.
+    #[serde(default)]
+    pub tiles_read: usize,
 }
 
 /// Number of independent half-bakes a texel's value is the mean of.
-const HALVES: u64 = 2;
+const HALVES: usize = 2;
 
-/// Fills every covered texel of `layout` from `estimator`, as the mean of two half-bakes (see
-/// the module notes: `estimator` should carry half the rays wanted in all). `progress` is
-/// called with the number of texels finished since the last call (each covered texel once).
+/// Most tiles baked together: a band's cache also places records in [`cache::halo_rows`] rows
+/// on either side, so longer bands waste less; shorter ones lose less to an interrupt.
+const BAND_TILES: u32 = 8;
+
+/// Bakes `tiles` (indices into the layout's [`TileGrid`], ascending) from `estimator`, each
+/// covered texel as two half-bakes (see the module notes: `estimator` should carry half the
+/// rays wanted in all), and hands each finished tile to `done`, band by band; stops at the
+/// first error `done` returns. `progress` is called with the number of texels finished since
+/// the last call (each covered texel of `tiles` once).
 ///
-/// Working memory is per covered texel (a city's atlas can be mostly empty), except for one
-/// 4-byte index per atlas texel in the irradiance cache.
-pub fn bake(
+/// Working memory is per covered texel of a band (a city's atlas can be mostly empty), plus a
+/// 4-byte slot per atlas texel of the band's cache region.
+pub fn bake_tiles<E>(
     layout: &TexelLayout,
     estimator: &dyn IrradianceEstimator,
     settings: &BakeSettings,
+    tiles: &[u32],
     progress: &(dyn Fn(u64) + Sync),
-) -> (Lightmap, BakeStats) {
-    let n = layout.texel_count();
-    let covered: Vec<bool> = (0..n).map(|i| layout.is_covered(i)).collect();
-    let texels: Vec<usize> = (0..n).filter(|&i| covered[i]).collect();
-    let stream = |texel: usize, half: u64, k: u64| {
+    mut done: impl FnMut(TileBake) -> Result<(), E>,
+) -> Result<(), E> {
+    let grid = TileGrid::new(layout);
+    for band in bands(&grid, tiles) {
+        for tile in bake_band(layout, estimator, settings, &grid, band, progress) {
+            done(tile)?;
+        }
+    }
+    Ok(())
+}
+
+/// `tiles` cut into runs of consecutive tiles on one page, at most [`BAND_TILES`] long.
+fn bands(grid: &TileGrid, tiles: &[u32]) -> Vec<Range<u32>> {
+    let mut bands: Vec<Range<u32>> = Vec::new();
+    for &t in tiles {
+        match bands.last_mut() {
+            Some(b)
+                if b.end == t
+                    && b.len() < BAND_TILES as usize
+                    && grid.tile(b.start).page == grid.tile(t).page =>
+            {
+                b.end += 1
+            }
+            _ => bands.push(t..t + 1),
+        }
+    }
+    bands
+}
+
+/// Bakes the consecutive tiles `band` of one page.
+fn bake_band(
+    layout: &TexelLayout,
+    estimator: &dyn IrradianceEstimator,
+    settings: &BakeSettings,
+    grid: &TileGrid,
+    band: Range<u32>,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Vec<TileBake> {
+    let atlas = grid.texels(band.start).start..grid.texels(band.end - 1).end;
+    let covered =
+        |range: Range<usize>| -> Vec<usize> { range.filter(|&i| layout.is_covered(i)).collect() };
+    let texels = covered(atlas.clone());
+    let stream = |texel: usize, half: usize, k: usize| {
         Rng::new(
             settings.seed,
             Domain::Texel,
-            (texel as u64) << 9 | half << 8 | k,
+            (texel as u64) << 9 | (half as u64) << 8 | k as u64,
         )
     };
 
     let cached = estimator.cache_smooth();
     // Direct and sharp indirect light at every sample, and the smooth part where it is cheap,
     // for each half; one entry per covered texel.
-    let per_texel: Vec<[[Rgb; 3]; HALVES as usize]> = texels
+    let per_texel: Vec<[[Rgb; 3]; HALVES]> = texels
         .par_iter()
         .map(|&i| {
-            let mut sum = [[Rgb::BLACK; 3]; HALVES as usize];
+            let mut sum = [[Rgb::BLACK; 3]; HALVES];
             for (half, sum) in sum.iter_mut().enumerate() {
                 for (k, s) in layout.texel_samples(i).iter().enumerate() {
-                    let mut rng = stream(i, half as u64, k as u64);
+                    let mut rng = stream(i, half, k);
                     sum[0] += estimator.direct(s, &mut rng) * s.weight;
                     sum[1] += estimator.sharp_indirect(s, &mut rng) * s.weight;
                     if !cached {
@@ -207,196 +285,59 @@ pub fn bake(
             sum
         })
         .collect();
-    let mut cache_records = 0;
-    let smooth: [Vec<Rgb>; HALVES as usize] = std::array::from_fn(|half| {
-        if cached {
-            let (smooth, records) =
-                irradiance_cache(layout, estimator, settings, half as u64, &texels, progress);
-            cache_records += records;
-            smooth
-        } else {
-            per_texel.iter().map(|t| t[half][2]).collect()
+    let mut placed = vec![0u32; texels.len()];
+    let smooth: [Vec<Rgb>; HALVES] = std::array::from_fn(|half| {
+        if !cached {
+            return per_texel.iter().map(|t| t[half][2]).collect();
         }
+        // The cache's region: the band and its halo, on this page.
+        let page = grid.tile(band.start).page as usize;
+        let (w, h) = (grid.width as usize, grid.height as usize);
+        let halo = cache::halo_rows(settings) as usize * w;
+        let page_texels = page * w * h..(page + 1) * w * h;
+        let region_atlas = atlas.start.saturating_sub(halo).max(page_texels.start)
+            ..(atlas.end + halo).min(page_texels.end);
+        let region = Region {
+            texels: covered(region_atlas.clone()),
+            atlas: region_atlas,
+        };
+        let no_progress = |_| {};
+        let progress: &(dyn Fn(u64) + Sync) = if half + 1 == HALVES {
+            progress
+        } else {
+            &no_progress
+        };
+        let (smooth, records) = cache::smooth_indirect(
+            layout,
+            estimator,
+            settings,
+            half as u64,
+            &region,
+            &texels,
+            progress,
+        );
+        for (p, r) in placed.iter_mut().zip(records) {
+            *p += u32::from(r);
+        }
+        smooth
     });
 
-    // Covered texel j (atlas texel texels[j]): the halves' direct and indirect light.
-    let direct = |j: usize, h: usize| per_texel[j][h][0];
-    let indirect = |j: usize, h: usize| per_texel[j][h][1] + smooth[h][j];
-    let mut lightmap = Lightmap {
-        width: layout.width,
-        height: layout.height,
-        pages: layout.pages,
-        direct: vec![Rgb::BLACK; n],
-        indirect: vec![Rgb::BLACK; n],
-        noise: vec![0.0; n],
-        covered,
-    };
-    for (j, &i) in texels.iter().enumerate() {
-        lightmap.direct[i] = direct(j, 0) * 0.5 + direct(j, 1) * 0.5;
-        lightmap.indirect[i] = indirect(j, 0) * 0.5 + indirect(j, 1) * 0.5;
-        let half_total = |h: usize| per_texel[j][h][0] + per_texel[j][h][1] + smooth[h][j];
-        let (a, b) = (half_total(0).luminance(), half_total(1).luminance());
-        if a + b > 0.0 {
-            lightmap.noise[i] = (a - b).abs() / (a + b);
-        }
-    }
-    let stats = BakeStats {
-        covered_texels: texels.len(),
-        samples: layout.samples.len(),
-        cache_records,
-    };
-    (lightmap, stats)
-}
-
-/// The sample standing for a texel in the cache: its heaviest.
-fn representative(samples: &[TexelSample]) -> &TexelSample {
-    samples
-        .iter()
-        .max_by(|a, b| a.weight.total_cmp(&b.weight))
-        .expect("covered texel has samples")
-}
-
-/// Smooth indirect irradiance at every covered texel (`texels`, atlas indices) through the
-/// texel-space irradiance cache, in the order of `texels`; returns it with the number of
-/// records computed.
-fn irradiance_cache(
-    layout: &TexelLayout,
-    estimator: &dyn IrradianceEstimator,
-    settings: &BakeSettings,
-    half: u64,
-    texels: &[usize],
-    progress: &(dyn Fn(u64) + Sync),
-) -> (Vec<Rgb>, usize) {
-    let (w, h) = (layout.width as usize, layout.height as usize);
-    let s = settings.cache_spacing.max(1) as usize;
-    let a = settings.cache_accuracy;
-    let record_at = |i: usize| -> Record {
-        let sample = representative(layout.texel_samples(i));
-        let mut rng = Rng::new(
-            settings.seed,
-            Domain::Texel,
-            (i as u64) << 9 | half << 8 | 0xff,
-        );
-        let est = estimator.smooth_indirect(sample, &mut rng);
-        // Clamp the validity radius: never below the record spacing's footprint (records at
-        // every texel would be no cache), never above the seed grid's reach.
-        let foot = layout.footprints[i].max(1e-6);
-        let r = est.validity.clamp(1.5 * foot, 4.0 * s as f32 * foot / a);
-        Record {
-            p: sample.position,
-            n: sample.normal,
-            e: est.irradiance,
-            r,
-        }
-    };
-    let error = |rec: &Record, p: Vec3, n: Vec3| -> f32 {
-        (p - rec.p).length() / rec.r + (1.0 - n.dot(rec.n)).max(0.0).sqrt()
-    };
-    // The records around texel i within the seed window, with their interpolation weights:
-    // Ward's, times a tent that falls to zero at the window's edge.
-    let neighbours = |records: &Records, i: usize, f: &mut dyn FnMut(&Record, f32)| {
-        let sample = representative(layout.texel_samples(i));
-        let page = i / (w * h);
-        let (x, y) = (i % w, (i / w) % h);
-        for yy in y.saturating_sub(s)..(y + s + 1).min(h) {
-            for xx in x.saturating_sub(s)..(x + s + 1).min(w) {
-                if let Some(rec) = records.at((page * h + yy) * w + xx) {
-                    let eps = error(rec, sample.position, sample.normal);
-                    let tent = |d: usize| 1.0 - d as f32 / (s + 1) as f32;
-                    if eps < a {
-                        f(
-                            rec,
-                            (1.0 - eps / a) * tent(xx.abs_diff(x)) * tent(yy.abs_diff(y)),
-                        );
-                    }
-                }
-            }
-        }
-    };
-
-    // 1. Seeds on the grid. 2. Texels that no record covers validly get their own, level by
-    // level on grids of half the spacing down to every texel, each level seeing the records
-    // of the coarser ones: a chart smaller than the seed grid then gets a record or two,
-    // not one per texel.
-    let on_grid = |i: usize, spacing: usize| {
-        (i % w).is_multiple_of(spacing) && ((i / w) % h).is_multiple_of(spacing)
-    };
-    let mut records = Records::new(layout.texel_count());
-    let mut spacing = s;
-    loop {
-        let level: Vec<(usize, Record)> = texels
-            .par_iter()
-            .filter_map(|&i| {
-                if !on_grid(i, spacing) || records.at(i).is_some() {
-                    return None;
-                }
-                let mut valid = false;
-                neighbours(&records, i, &mut |_, _| valid = true);
-                (!valid).then(|| (i, record_at(i)))
-            })
-            .collect();
-        records.extend(level);
-        if spacing == 1 {
-            break;
-        }
-        spacing /= 2;
-    }
-    let count = records.len();
-    // 3. Interpolation.
-    let smooth = texels
-        .par_iter()
-        .map(|&i| {
-            if half + 1 == HALVES {
-                progress(1);
-            }
-            let (mut sum, mut wsum) = (Rgb::BLACK, 0.0f32);
-            neighbours(&records, i, &mut |rec, wgt| {
-                sum += rec.e * wgt;
-                wsum += wgt;
-            });
-            if wsum > 0.0 {
-                sum / wsum
-            } else {
-                records.at(i).map_or(Rgb::BLACK, |r| r.e)
-            }
+    let mut tiles: Vec<TileBake> = band
+        .clone()
+        .map(|tile| TileBake {
+            tile,
+            texels: Vec::new(),
+            cache_records: 0,
         })
         .collect();
-    (smooth, count)
-}
-
-/// Irradiance-cache records by atlas texel: a 4-byte slot per texel, the records packed.
-struct Records {
-    /// Index into `records` for each atlas texel, [`Records::NONE`] where it has none.
-    slot: Vec<u32>,
-    records: Vec<Record>,
-}
-
-impl Records {
-    const NONE: u32 = u32::MAX;
-
-    fn new(texels: usize) -> Records {
-        Records {
-            slot: vec![Records::NONE; texels],
-            records: Vec::new(),
-        }
+    let rows_per_tile = TILE_ROWS as usize * grid.width as usize;
+    for (j, &i) in texels.iter().enumerate() {
+        let tile = &mut tiles[(i - atlas.start) / rows_per_tile];
+        tile.texels.push(HalfBakes {
+            direct: std::array::from_fn(|h| per_texel[j][h][0]),
+            indirect: std::array::from_fn(|h| per_texel[j][h][1] + smooth[h][j]),
+        });
+        tile.cache_records += placed[j];
     }
-
-    fn at(&self, texel: usize) -> Option<&Record> {
-        match self.slot[texel] {
-            Records::NONE => None,
-            k => Some(&self.records[k as usize]),
-        }
-    }
-
-    fn len(&self) -> usize {
-        self.records.len()
-    }
-
-    /// Adds a record at each texel (texels without one so far).
-    fn extend(&mut self, records: Vec<(usize, Record)>) {
-        for (texel, record) in records {
-            self.slot[texel] = u32::try_from(self.records.len()).expect("under 2^32 records");
-            self.records.push(record);
-        }
-    }
+    tiles
 }

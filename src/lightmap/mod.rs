@@ -15,8 +15,9 @@
 //!    geometry that lies behind them through a ray-probe closure. An estimator
 //!    (photon map or radiosity) then gives each sample its irradiance, and a
 //!    texel's value is the weighted sum.
-//! 3. [`bake`](bake::bake) fills every texel from an estimator, as the mean of two
-//!    half-bakes, and [`quality`] measures the result as an engine would show it (noise,
+//! 3. [`bake`](bake::bake_tiles) fills every texel from an estimator, as the mean of two
+//!    half-bakes, a [tile](tiles) of rows at a time (smooth indirect light through the
+//!    irradiance [`cache`]), and [`quality`] measures the result as an engine would show it (noise,
 //!    chart-edge rows, seams, leak candidates).
 //! 4. [`dilate`]: [`dilate()`](dilate::dilate) fills the gutter around charts
 //!    from covered texels so bilinear lookups at chart edges stay clean.
@@ -27,10 +28,12 @@
 
 pub mod atlas;
 pub mod bake;
+pub mod cache;
 pub mod dilate;
 pub mod lookup;
 pub mod quality;
 pub mod texels;
+pub mod tiles;
 
 pub use atlas::{
     build_atlas, Atlas, AtlasError, AtlasInstance, AtlasMesh, AtlasMeshInput, AtlasSettings,

@@ -173,6 +173,9 @@ pub enum Occupant {
     Nothing,
     /// A folder that kiln baked: its `report.json` has kiln's `scene` and `atlas` fields.
     KilnBake,
+    /// One shard of a bake (`kiln bake --shard`): its `shard.json` has kiln's `shard` and
+    /// `key` fields.
+    KilnShard,
     /// A folder with other content.
     ForeignFolder,
     /// A file (or a link, or anything else that is not a folder).
@@ -193,15 +196,18 @@ pub fn occupant(path: &Path) -> std::io::Result<Occupant> {
     if fs::read_dir(path)?.next().is_none() {
         return Ok(Occupant::Nothing);
     }
-    let is_bake = fs::read_to_string(path.join("report.json"))
-        .ok()
-        .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
-        .is_some_and(|report| report["scene"].is_string() && report["atlas"].is_object());
-    Ok(if is_bake {
-        Occupant::KilnBake
-    } else {
-        Occupant::ForeignFolder
-    })
+    let json_of = |file: &str| {
+        fs::read_to_string(path.join(file))
+            .ok()
+            .and_then(|text| serde_json::from_str::<serde_json::Value>(&text).ok())
+    };
+    if json_of("report.json").is_some_and(|r| r["scene"].is_string() && r["atlas"].is_object()) {
+        return Ok(Occupant::KilnBake);
+    }
+    if json_of("shard.json").is_some_and(|m| m["shard"].is_object() && m["key"].is_string()) {
+        return Ok(Occupant::KilnShard);
+    }
+    Ok(Occupant::ForeignFolder)
 }
 
 /// Removes a folder tree or a file at `path`; a missing path is fine.

@@ -3,6 +3,7 @@
 //! probes → output, each stage with a progress bar, its time and peak memory in the report.
 
 mod baked;
+mod checkpoint;
 mod compare;
 mod estimators;
 mod progress;
@@ -12,6 +13,7 @@ mod settings;
 mod unwrap;
 
 pub use baked::load_lightmap;
+pub use checkpoint::{checkpoint_folder, ShardManifest};
 pub use compare::run_compare;
 pub use estimators::{sample_position, PhotonEstimator, PhotonIndirect, RadiosityEstimator};
 pub use progress::{peak_memory_mib, Progress, Stage, StageTiming};
@@ -25,9 +27,12 @@ pub use settings::{
 pub use unwrap::{unwrap, SceneAtlas};
 
 use crate::error::{Error, Result};
-use crate::lightmap::bake::{bake, BakeSettings, Component, Lightmap};
+use crate::lightmap::bake::{
+    bake_tiles, BakeSettings, BakeStats, Component, IrradianceEstimator, Lightmap,
+};
 use crate::lightmap::lookup::{LightmapLookup, TriangleUv};
 use crate::lightmap::quality::{MapQuality, SeamTriangle};
+use crate::lightmap::tiles::{Shard, TileGrid};
 use crate::lightmap::{AtlasSettings, TexelLayout, DEFAULT_TEXELS_PER_UNIT};
 use crate::math::Rgb;
 use crate::output::{self, LightmapEncoding, OutputDir, RgbaImage};
@@ -35,6 +40,7 @@ use crate::photon::{trace_photons, PhotonMaps, PhotonSettings};
 use crate::probe::{ProbeFile, ProbeSettings};
 use crate::radiosity::{FormFactorMethod, RadiositySettings, Solver};
 use crate::scene::{DirectSampling, Scene};
+use checkpoint::{TileStore, Tiles};
 use compare::ConvergencePoint;
 use rayon::prelude::*;
 use report::uv_digest;
@@ -150,7 +156,7 @@ impl Quality {
 }
 
 /// Everything `kiln bake` is asked to do.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct BakeOptions {
     pub scene: PathBuf,
     /// Output folder; `baked/<scene name>/` when `None`.
@@ -183,6 +189,10 @@ pub struct BakeOptions {
     pub probes: bool,
     /// Most probe candidates (`--max-probes`).
     pub max_probes: u32,
+    /// Bake only this share of the light-map tiles, into a shard folder for `kiln merge`.
+    pub shard: Option<Shard>,
+    /// Read the tiles an interrupted bake of the same scene and settings finished.
+    pub resume: bool,
 }
 
 impl BakeOptions {
@@ -209,6 +219,8 @@ impl BakeOptions {
             glb_encoding: LightmapEncoding::default(),
             probes: false,
             max_probes: DEFAULT_MAX_PROBES,
+            shard: None,
+            resume: false,
         }
     }
 
@@ -242,10 +254,26 @@ pub fn default_out_dir(scene: &Path) -> PathBuf {
     Path::new("baked").join(stem)
 }
 
-/// What a finished bake produced.
+/// What a finished bake produced: the bake's report, or a shard's manifest.
 pub struct Baked {
     pub out: PathBuf,
-    pub report: Report,
+    pub outcome: Outcome,
+}
+
+/// A whole bake, or one shard of it.
+pub enum Outcome {
+    Bake(Box<Report>),
+    Shard(Box<ShardManifest>),
+}
+
+impl Baked {
+    /// The report of a whole bake; `None` for a shard.
+    pub fn report(&self) -> Option<&Report> {
+        match &self.outcome {
+            Outcome::Bake(report) => Some(report),
+            Outcome::Shard(_) => None,
+        }
+    }
 }
 
 /// What every step of a bake reads: the options, the quality's numbers, the scene and its
@@ -260,6 +288,8 @@ struct BakeInputs<'a> {
     layout: &'a TexelLayout,
     atlas_settings: AtlasSettings,
     bake_settings: BakeSettings,
+    /// Where the light-map stages read and write finished tiles.
+    tiles: Tiles,
 }
 
 /// A method's light map and the name of its folder.
@@ -271,17 +301,50 @@ struct MethodMap {
 /// Runs `kiln bake`: checks the settings ([`BakeOptions::validate`], and
 /// [`validate_for_scene`] once the scene is loaded) before anything is written.
 pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
+    bake_with(opts, None, progress)
+}
+
+/// Runs `kiln merge`: bakes the scene of the shards in `shards` (folders that `kiln bake
+/// --shard` wrote) with every light-map tile read from them, into `out` (default
+/// `baked/<scene>/`; `force` as `--force`): the bits one uninterrupted bake gives.
+pub fn run_merge(
+    shards: &[PathBuf],
+    out: Option<PathBuf>,
+    force: bool,
+    progress: &mut Progress,
+) -> Result<Baked> {
+    let (options, key, stores) = checkpoint::read_shards(shards)?;
+    let opts = BakeOptions {
+        out,
+        force,
+        shard: None,
+        resume: false,
+        ..options
+    };
+    bake_with(&opts, Some((key, stores)), progress)
+}
+
+/// A bake, or with `shards` (their key and stores) a merge.
+fn bake_with(
+    opts: &BakeOptions,
+    shards: Option<(u64, Vec<TileStore>)>,
+    progress: &mut Progress,
+) -> Result<Baked> {
     opts.validate()?;
+    if shards.is_none() {
+        checkpoint::check_checkpoint(opts)?;
+    }
     let out = opts.out_dir();
     let scene = load_scene(opts, progress)?;
     let dir = OutputDir::create(&out).map_err(|e| Error::output(&out, e))?;
-    let report =
-        bake_into(&dir, opts, &scene, progress).map_err(|e| e.with_folder(dir.path(), &out))?;
+    let outcome = bake_into(&dir, opts, &scene, shards, progress)
+        .map_err(|e| e.with_folder(dir.path(), &out))?;
     let out = dir.commit().map_err(|e| Error::output(&out, e))?;
-    if opts.method == Method::Both {
+    checkpoint::remove_checkpoint(&out);
+    if opts.method == Method::Both && matches!(outcome, Outcome::Bake(_)) {
         run_compare(&out, progress)?;
     }
-    Ok(Baked { out, report })
+    Ok(Baked { out, outcome })
 }
 
 /// Every step of a bake after loading, writing into `dir`: the report.
@@ -289,8 +352,9 @@ fn bake_into(
     dir: &OutputDir,
     opts: &BakeOptions,
     scene: &Scene,
+    shards: Option<(u64, Vec<TileStore>)>,
     progress: &mut Progress,
-) -> Result<Report> {
+) -> Result<Outcome> {
     let quality = opts.quality.settings();
     let atlas_settings = AtlasSettings {
         texels_per_unit: texel_density(opts, scene, &quality, progress),
@@ -303,7 +367,7 @@ fn bake_into(
     let stage = progress.stage("texels", 1000);
     let layout = scene_atlas.texels(scene, quality.samples_per_texel, &stage.fraction());
     progress.finish(stage);
-    let inputs = BakeInputs {
+    let mut inputs = BakeInputs {
         opts,
         quality,
         scene,
@@ -316,23 +380,33 @@ fn bake_into(
             cache_spacing: quality.cache_spacing,
             ..BakeSettings::default()
         },
+        tiles: Tiles {
+            from: Vec::new(),
+            to: None,
+        },
     };
+    inputs.tiles = tile_sources(&inputs, dir, shards, progress)?;
 
     let mut maps = Vec::new();
-    let (photon, photon_maps) = if matches!(opts.method, Method::Photon | Method::Both) {
-        let (map, section, photon_maps) = photon_lightmap(&inputs, progress);
-        maps.push(map);
-        (Some(section), Some(photon_maps))
-    } else {
-        (None, None)
-    };
-    let radiosity = if matches!(opts.method, Method::Radiosity | Method::Both) {
-        let (map, section) = radiosity_lightmap(&inputs, progress)?;
-        maps.push(map);
-        Some(section)
-    } else {
-        None
-    };
+    let (mut photon, mut photon_maps) = (None, None);
+    if matches!(opts.method, Method::Photon | Method::Both) {
+        if let Some((map, section, traced)) = photon_lightmap(&inputs, progress)? {
+            maps.push(map);
+            (photon, photon_maps) = (Some(section), Some(traced));
+        }
+    }
+    let mut radiosity = None;
+    if matches!(opts.method, Method::Radiosity | Method::Both) {
+        if let Some((map, section)) = radiosity_lightmap(&inputs, progress)? {
+            maps.push(map);
+            radiosity = Some(section);
+        }
+    }
+    if let Some(shard) = opts.shard {
+        return Ok(Outcome::Shard(Box::new(finish_shard(
+            &inputs, dir, shard, progress,
+        )?)));
+    }
     let photon_convergence = match (&photon_maps, &maps[..]) {
         (Some(photon_maps), [_, radiosity]) if opts.indirect == PhotonIndirect::Gather => {
             Some(photon_study(&inputs, photon_maps, &radiosity.map, progress))
@@ -367,7 +441,139 @@ fn bake_into(
     };
     report.write(dir.path())?;
     report.write_html(dir.path())?;
-    Ok(report)
+    Ok(Outcome::Bake(Box::new(report)))
+}
+
+/// Where the light-map stages read and write tiles: a merge reads the shards' (`shards`, whose
+/// key must be this bake's); any other bake writes its checkpoint, and reads it with
+/// `--resume`.
+fn tile_sources(
+    inputs: &BakeInputs,
+    dir: &OutputDir,
+    shards: Option<(u64, Vec<TileStore>)>,
+    progress: &Progress,
+) -> Result<Tiles> {
+    let key = checkpoint::bake_key(inputs);
+    if let Some((shard_key, stores)) = shards {
+        if shard_key != key {
+            return Err(Error::setting(
+                "merge",
+                "the shards were baked from another scene or atlas than the scene's file \
+                 holds now: bake the shards again",
+            ));
+        }
+        return Ok(Tiles {
+            from: stores,
+            to: None,
+        });
+    }
+    let (store, held) = checkpoint::open_checkpoint(inputs.opts, key)?;
+    if inputs.opts.resume {
+        progress.note(&format!(
+            "resuming: {held} finished tiles in {}",
+            checkpoint_folder(dir.final_path()).display()
+        ));
+    }
+    let from = if inputs.opts.resume {
+        vec![store.clone()]
+    } else {
+        Vec::new()
+    };
+    Ok(Tiles {
+        from,
+        to: Some(store),
+    })
+}
+
+/// Ends a shard's bake: its tiles and manifest into `dir`.
+fn finish_shard(
+    inputs: &BakeInputs,
+    dir: &OutputDir,
+    shard: Shard,
+    progress: &Progress,
+) -> Result<ShardManifest> {
+    let store = inputs
+        .tiles
+        .to
+        .as_ref()
+        .expect("a shard writes its checkpoint");
+    let grid = TileGrid::new(inputs.layout);
+    let tiles = grid.shard(inputs.layout, shard);
+    let mut options = inputs.opts.clone();
+    options.scene = std::fs::canonicalize(&options.scene).unwrap_or(options.scene);
+    let manifest = ShardManifest {
+        kiln: env!("CARGO_PKG_VERSION").to_string(),
+        key: store.key_hex(),
+        shard,
+        options,
+        tiles: tiles.len() as u32,
+        seconds: progress.timings.iter().map(|t| t.seconds).sum(),
+    };
+    checkpoint::finish_shard(store, dir.path(), &manifest)?;
+    Ok(manifest)
+}
+
+/// Fills the atlas for `method` from `estimator` (the progress stage `stage`), tile by tile:
+/// the tiles that the checkpoint or the shards hold are read, the others of this run's share
+/// baked and checkpointed. `None` for a shard, which bakes only its share.
+fn bake_method(
+    inputs: &BakeInputs,
+    method: &str,
+    estimator: &dyn IrradianceEstimator,
+    stage: &str,
+    progress: &mut Progress,
+) -> Result<Option<(Lightmap, BakeStats)>> {
+    let layout = inputs.layout;
+    let grid = TileGrid::new(layout);
+    let share = match inputs.opts.shard {
+        Some(shard) => grid.shard(layout, shard),
+        None => 0..grid.count(),
+    };
+    let covered = |t: u32| grid.texels(t).filter(|&i| layout.is_covered(i)).count() as u64;
+    let stage = progress.stage(stage, share.clone().map(covered).sum());
+    let counter = stage.counter();
+    let mut tiles = Vec::new();
+    let mut todo = Vec::new();
+    'tiles: for t in share {
+        for store in &inputs.tiles.from {
+            if let Some(tile) = store.read(method, t)? {
+                counter(tile.texels.len() as u64);
+                tiles.push(tile);
+                continue 'tiles;
+            }
+        }
+        todo.push(t);
+    }
+    let read = tiles.len();
+    match (&inputs.tiles.to, todo.first()) {
+        (Some(store), _) => bake_tiles(
+            layout,
+            estimator,
+            &inputs.bake_settings,
+            &todo,
+            &counter,
+            |tile| {
+                store.write(method, &tile)?;
+                tiles.push(tile);
+                Ok::<(), Error>(())
+            },
+        )?,
+        (None, Some(t)) => {
+            return Err(Error::setting(
+                "merge",
+                format!("no shard holds tile {t} of the {method} light map"),
+            ))
+        }
+        (None, None) => {}
+    }
+    drop(counter);
+    progress.finish(stage);
+    if inputs.opts.shard.is_some() {
+        return Ok(None);
+    }
+    let (map, mut stats) = Lightmap::from_tiles(layout, &tiles);
+    stats.tiles_read = read;
+    Ok(Some((map, stats)))
 }
 
 /// Loads the scene (stage "load"), refuses one without lights and checks the settings
@@ -444,7 +650,7 @@ fn photon_settings(opts: &BakeOptions, quality: &QualitySettings) -> PhotonSetti
 fn photon_lightmap(
     inputs: &BakeInputs,
     progress: &mut Progress,
-) -> (MethodMap, PhotonReport, PhotonMaps) {
+) -> Result<Option<(MethodMap, PhotonReport, PhotonMaps)>> {
     let (opts, scene) = (inputs.opts, inputs.scene);
     let settings = photon_settings(opts, &inputs.quality);
     let stage = progress.stage("photons", settings.photons);
@@ -466,11 +672,11 @@ fn photon_lightmap(
         gather_rays: inputs.quality.gather_rays.div_ceil(2),
         indirect: opts.indirect,
     };
-    let stage = progress.stage("light map", inputs.layout.covered_count() as u64);
-    let counter = stage.counter();
-    let (mut map, bake_stats) = bake(inputs.layout, &estimator, &inputs.bake_settings, &counter);
-    drop(counter);
-    progress.finish(stage);
+    let Some((mut map, bake_stats)) =
+        bake_method(inputs, "photon", &estimator, "light map", progress)?
+    else {
+        return Ok(None);
+    };
     let non_finite_texels = drop_non_finite(&mut map, "photon", progress);
     let map_quality = map_quality(inputs, &map);
     progress.note(&quality_line("photon", &map_quality));
@@ -489,7 +695,7 @@ fn photon_lightmap(
         method: "photon",
         map,
     };
-    (map, report, maps)
+    Ok(Some((map, report, maps)))
 }
 
 /// The photon-convergence study of a `--method both` bake (stage "photon study"): the
@@ -686,7 +892,7 @@ fn quality_line(method: &str, q: &MapQuality) -> String {
 fn radiosity_lightmap(
     inputs: &BakeInputs,
     progress: &mut Progress,
-) -> Result<(MethodMap, RadiosityReport)> {
+) -> Result<Option<(MethodMap, RadiosityReport)>> {
     let (opts, scene, layout) = (inputs.opts, inputs.scene, inputs.layout);
     let settings = RadiositySettings {
         seed: inputs.bake_settings.seed,
@@ -703,19 +909,15 @@ fn radiosity_lightmap(
     let solution = crate::radiosity::solve(scene, &settings, &stage.fraction())
         .map_err(|e| Error::setting("--solver", format!("cannot solve this scene: {e}")))?;
     progress.finish(stage);
-    let stage = progress.stage("rad. map", layout.covered_count() as u64);
-    let counter = stage.counter();
-    let (mut map, bake_stats) = bake(
-        layout,
-        &RadiosityEstimator {
-            scene,
-            solution: &solution,
-        },
-        &inputs.bake_settings,
-        &counter,
-    );
-    drop(counter);
-    progress.finish(stage);
+    let estimator = RadiosityEstimator {
+        scene,
+        solution: &solution,
+    };
+    let Some((mut map, bake_stats)) =
+        bake_method(inputs, "radiosity", &estimator, "rad. map", progress)?
+    else {
+        return Ok(None);
+    };
     let non_finite_texels = drop_non_finite(&mut map, "radiosity", progress);
     let specular = compare::specular_meshes(scene);
     let outside_model = (!specular.is_empty()).then(|| {
@@ -741,7 +943,7 @@ fn radiosity_lightmap(
         method: "radiosity",
         map,
     };
-    Ok((map, report))
+    Ok(Some((map, report)))
 }
 
 /// How many atlas texels each patch covers (those with a sample on its front face), as

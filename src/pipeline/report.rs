@@ -13,7 +13,7 @@ use crate::lightmap::bake::BakeStats;
 use crate::lightmap::lookup::TriangleUv;
 use crate::lightmap::quality::MapQuality;
 use crate::lightmap::AtlasSettings;
-use crate::math::rng::mix64;
+use crate::math::Digest;
 use crate::output::{self, LightmapEncoding, OutputError, Plot, ReportPage, Series, Table};
 use crate::photon::TraceStats;
 use crate::probe::ProbeSettings;
@@ -96,21 +96,20 @@ impl AtlasReport {
 
 /// The digest [`AtlasReport::uv_digest`] holds, of the atlas place of every scene triangle.
 pub fn uv_digest(triangle_uvs: &[Option<TriangleUv>]) -> String {
-    let mut h = 0u64;
-    let mut add = |word: u32| h = mix64(h ^ u64::from(word));
+    let mut d = Digest::new();
     for t in triangle_uvs {
         match t {
-            None => add(u32::MAX),
+            None => d.word(u64::from(u32::MAX)),
             Some(t) => {
-                add(t.page);
+                d.word(u64::from(t.page));
                 for uv in t.uv {
-                    add(uv.x.to_bits());
-                    add(uv.y.to_bits());
+                    d.f32(uv.x).f32(uv.y);
                 }
+                &mut d
             }
-        }
+        };
     }
-    format!("{h:016x}")
+    format!("{:016x}", d.finish())
 }
 
 /// The photon-mapping bake.

@@ -129,7 +129,7 @@ impl BakeOptions {
         match occupant(&out)
             .map_err(|e| Error::setting("--out", format!("{}: {e}", out.display())))?
         {
-            Occupant::Nothing | Occupant::KilnBake => Ok(()),
+            Occupant::Nothing | Occupant::KilnBake | Occupant::KilnShard => Ok(()),
             Occupant::File => Err(refuse("is a file")),
             Occupant::ForeignFolder => Err(refuse("is a folder")),
         }

@@ -190,7 +190,46 @@ fn cases() -> Vec<Case> {
             flag: "--lightmaps",
             setup: empty_folder,
         },
+        // Shards and checkpoints.
+        case(bake("--shard 3/3"), "--shard"),
+        case(bake("--shard 1/0"), "--shard"),
+        case(bake("--shard -1/2"), "--shard"),
+        case(bake("--shard half"), "--shard"),
+        case(bake("--shard 1/70000"), "--shard"),
+        case("merge".to_string(), "<SHARDS>"),
+        case("merge no-such-shard".to_string(), "no-such-shard"),
+        Case {
+            args: "merge out".to_string(),
+            flag: "not a shard",
+            setup: user_folder,
+        },
+        Case {
+            args: B.to_string(),
+            flag: "not a kiln checkpoint",
+            setup: foreign_checkpoint,
+        },
+        Case {
+            args: format!("{B} --resume"),
+            flag: "--resume",
+            setup: other_checkpoint,
+        },
     ]
+}
+
+/// A folder of the user's where a bake into `out` keeps its checkpoint.
+fn foreign_checkpoint(dir: &Path) {
+    std::fs::create_dir(dir.join(".out.checkpoint")).unwrap();
+    std::fs::write(dir.join(".out.checkpoint/notes.txt"), "the user's notes\n").unwrap();
+}
+
+/// The checkpoint of a bake of other settings.
+fn other_checkpoint(dir: &Path) {
+    std::fs::create_dir(dir.join(".out.checkpoint")).unwrap();
+    std::fs::write(
+        dir.join(".out.checkpoint/checkpoint.json"),
+        r#"{"kiln": "0.1.0", "settings": "0123456789abcdef", "key": "0123456789abcdef"}"#,
+    )
+    .unwrap();
 }
 
 /// What is wrong with a run that kiln must refuse, `None` when nothing: the exit code is 2,

@@ -1,5 +1,6 @@
 //! An interrupted bake (Ctrl-C, SIGTERM) leaves the previous output as it was and no
-//! temporary folder behind; a folder left by a bake killed outright is removed by the next.
+//! temporary folder behind (only its checkpoint, which `--resume` reads: tests/suite/resume.rs);
+//! a folder left by a bake killed outright is removed by the next.
 
 use crate::bake_support::TempDir;
 use std::path::Path;
@@ -50,11 +51,11 @@ fn interrupted_bakes_leave_the_previous_output_and_nothing_else() {
         assert!(sent.success());
         let status = child.wait().unwrap();
         assert_eq!(status.code(), Some(130), "{signal}: {status:?}");
-        assert_eq!(
-            listing(&tmp.0),
-            ["bake"],
-            "{signal}: only the previous output is left"
-        );
+        // The previous output, and the checkpoint of the tiles the bake finished (for
+        // `--resume`), if it got that far.
+        let mut left = listing(&tmp.0);
+        left.retain(|name| name != ".bake.checkpoint");
+        assert_eq!(left, ["bake"], "{signal}: only the previous output is left");
         assert_eq!(std::fs::read(out.join("report.json")).unwrap(), report);
     }
 }

@@ -22,6 +22,7 @@ mod photon;
 mod probes;
 mod radiosity;
 mod render;
+mod resume;
 mod sampling;
 mod scene;
 mod view;

@@ -1167,7 +1167,7 @@ fn multi_page_bake_gives_each_primitive_its_own_page() {
     opts.texels_per_unit = Some(TEXELS_PER_UNIT);
     opts.max_atlas = MAX_ATLAS;
     let baked = run_bake(&opts, &mut Progress::new(true)).unwrap();
-    let pages = baked.report.atlas.pages as usize;
+    let pages = baked.report().unwrap().atlas.pages as usize;
     assert!(pages >= 3, "{pages} atlas pages");
 
     let glb = baked.out.join("scene.glb");

@@ -558,7 +558,7 @@ fn a_bake_uses_the_chosen_form_factors_and_solver() {
     let r = &report["radiosity"];
     assert_eq!(r["form_factors"], "ray-cast", "{r}");
     assert_eq!(r["solver"], "gauss-seidel", "{r}");
-    let solve = &baked.report.radiosity.as_ref().unwrap().solve;
+    let solve = &baked.report().unwrap().radiosity.as_ref().unwrap().solve;
     assert_eq!(solve.solver, kiln::radiosity::Solver::GaussSeidel);
     assert!(solve.residual <= 1e-4, "{solve:?}");
     assert!(out.join("radiosity/total.exr").is_file());

@@ -77,7 +77,7 @@ pub fn options(
 /// bake used (the atlas and texels are deterministic functions of the scene and settings).
 pub fn bake(opts: &BakeOptions) -> Baked {
     let baked = run_bake(opts, &mut Progress::new(true)).expect("bake succeeds");
-    assert_eq!(baked.report.atlas.pages, 1, "one atlas page");
+    assert_eq!(baked.report().unwrap().atlas.pages, 1, "one atlas page");
     let read = |c: &str| read_exr(&baked.out.join("photon").join(format!("{c}.exr"))).unwrap();
     let (direct, indirect, total) = (read("direct"), read("indirect"), read("total"));
     for f in ["photon/total.png", "scene.glb", "report.json"] {
@@ -107,7 +107,7 @@ pub fn bake(opts: &BakeOptions) -> Baked {
         direct,
         indirect,
         total,
-        report: baked.report,
+        report: baked.report().unwrap().clone(),
         out: baked.out,
     }
 }

@@ -232,6 +232,10 @@ struct RenderArgs {
     /// the EXR is unaffected.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f32,
+    /// Most memory the render may take (8G, 512M, 1.5GiB, bytes); refused before it starts
+    /// when its estimate is larger [default: half the machine's memory].
+    #[arg(long, value_name = "SIZE", value_parser = parse_size, allow_hyphen_values = true)]
+    max_memory: Option<u64>,
 }
 
 /// Default scene of `kiln bake`.
@@ -307,6 +311,15 @@ struct BakeArgs {
     /// Print the report (what report.json holds) to stdout when the bake is done.
     #[arg(long)]
     json: bool,
+    /// Most memory the bake may take (8G, 512M, 1.5GiB, bytes); refused before the large
+    /// allocations when its estimate is larger [default: half the machine's memory].
+    #[arg(long, value_name = "SIZE", value_parser = parse_size, allow_hyphen_values = true)]
+    max_memory: Option<u64>,
+}
+
+/// `--max-memory`: [`pipeline::memory::parse_size`].
+fn parse_size(text: &str) -> Result<u64, String> {
+    pipeline::memory::parse_size(text)
 }
 
 /// A count such as `--photons`: an integer, or a whole number in scientific notation (`1e6`).
@@ -448,6 +461,7 @@ impl BakeArgs {
             glb_encoding: self.glb_encoding.into(),
             probes: self.probes,
             max_probes: self.max_probes,
+            max_memory: self.max_memory,
             ..BakeOptions::new(self.scene.clone())
         }
     }
@@ -467,6 +481,7 @@ impl From<RenderArgs> for RenderOptions {
             seed: args.seed,
             photons: args.photons,
             exposure_stops: args.exposure,
+            max_memory: args.max_memory,
         }
     }
 }
@@ -562,9 +577,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
             if !cli.quiet {
                 eprintln!(
-                    "baked {} in {:.2} s -> {}",
+                    "baked {} in {:.2} s, peak memory {:.0} MiB (estimate {:.0} MiB) -> {}",
                     opts.scene.display(),
                     baked.report.seconds,
+                    baked.report.peak_memory_mib,
+                    baked.report.memory_estimate_mib,
                     baked.out.display()
                 );
             }

@@ -117,6 +117,10 @@ impl Component {
 }
 
 impl Lightmap {
+    /// Bytes per atlas texel: direct and indirect light, the noise, the covered flag.
+    pub const BYTES_PER_TEXEL: usize =
+        2 * std::mem::size_of::<Rgb>() + std::mem::size_of::<f32>() + std::mem::size_of::<bool>();
+
     pub fn texel(&self, i: usize, c: Component) -> Rgb {
         match c {
             Component::Direct => self.direct[i],
@@ -160,6 +164,17 @@ struct Record {
 
 /// Number of independent half-bakes a texel's value is the mean of.
 const HALVES: u64 = 2;
+
+/// Working bytes of [`bake`] per covered texel: its atlas index, both halves' sums, both
+/// halves' smooth light and a share of the cache records (about one per 16 covered texels and
+/// half-bake, measured on the shipped scenes; one half's records are held at a time).
+pub const BAKE_BYTES_PER_COVERED: usize = std::mem::size_of::<usize>()
+    + std::mem::size_of::<[[Rgb; 3]; HALVES as usize]>()
+    + HALVES as usize * std::mem::size_of::<Rgb>()
+    + std::mem::size_of::<Record>() / 16;
+
+/// Working bytes of [`bake`] per atlas texel: the covered flag and the cache's record slot.
+pub const BAKE_BYTES_PER_TEXEL: usize = std::mem::size_of::<bool>() + std::mem::size_of::<u32>();
 
 /// Fills every covered texel of `layout` from `estimator`, as the mean of two half-bakes (see
 /// the module notes: `estimator` should carry half the rays wanted in all). `progress` is

@@ -103,6 +103,13 @@ pub struct TexelLayout {
 }
 
 impl TexelLayout {
+    /// Bytes a layout of `texels` atlas texels and `samples` samples holds: an offset and a
+    /// footprint per texel, the samples.
+    pub fn bytes_for(texels: u64, samples: u64) -> u64 {
+        texels * (std::mem::size_of::<u32>() + std::mem::size_of::<f32>()) as u64
+            + samples * std::mem::size_of::<TexelSample>() as u64
+    }
+
     /// Number of texels over all pages.
     pub fn texel_count(&self) -> usize {
         self.footprints.len()
@@ -198,6 +205,16 @@ struct Piece {
     area: f64,
     centroid: DVec2,
 }
+
+/// Bytes [`rasterize`] holds per covered texel while it works, beside the layout it returns:
+/// the texel's fragment (about one per covered texel), its run of fragments and its record.
+pub const RASTER_BYTES_PER_COVERED: usize = std::mem::size_of::<Fragment>()
+    + std::mem::size_of::<std::ops::Range<usize>>()
+    + std::mem::size_of::<TexelRecord>();
+
+/// Bytes [`rasterize`] holds per sample while it works: each task's copy, merged into the
+/// layout's.
+pub const RASTER_BYTES_PER_SAMPLE: usize = std::mem::size_of::<TexelSample>();
 
 /// The part of [`rasterize`]'s progress reached once the fragments are sorted.
 const FRAGMENTS_SHARE: f32 = 0.25;

@@ -96,6 +96,13 @@ pub struct Irradiances {
 const SHORT_RAY_FRACTION: f32 = 0.5;
 
 impl PrecomputedIrradiance {
+    /// Bytes held per precomputed point: its site, its values, its position in a facing's
+    /// k-d tree and the tree's item.
+    pub const BYTES_PER_POINT: usize = std::mem::size_of::<&super::Photon>()
+        + std::mem::size_of::<PrecomputedPoint>()
+        + std::mem::size_of::<[f32; 3]>()
+        + std::mem::size_of::<u32>();
+
     /// Estimates the total irradiance (all paths) at every `every`-th photon of `global`, in
     /// parallel; `progress` gets the fraction done (0 to 1) as chunks of sites finish.
     pub fn compute(

@@ -177,9 +177,18 @@ impl PhotonMap {
         &self.photons
     }
 
+    /// Bytes a built map holds per photon: the photon plus the k-d tree's point and item.
+    pub const BYTES_PER_PHOTON: usize = std::mem::size_of::<Photon>() + 16;
+
+    /// Bytes tracing and building a map hold per stored photon at their peak: the traced
+    /// chunks' photons and their merged copy, and the Morton sort's key and index (the
+    /// Cornell box measures 84 bytes a photon).
+    pub const BUILD_BYTES_PER_PHOTON: usize =
+        2 * std::mem::size_of::<Photon>() + std::mem::size_of::<(u64, usize)>();
+
     /// Bytes held: the photons plus the k-d tree (its points and items, 16 bytes a photon).
     pub fn memory_bytes(&self) -> usize {
-        self.photons.len() * (std::mem::size_of::<Photon>() + 16)
+        self.photons.len() * Self::BYTES_PER_PHOTON
     }
 
     /// Irradiance in W/m² arriving at point `p` on the side of the unit normal `n`, estimated

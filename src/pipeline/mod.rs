@@ -5,6 +5,7 @@
 mod baked;
 mod compare;
 mod estimators;
+pub mod memory;
 mod progress;
 mod render;
 mod report;
@@ -14,14 +15,13 @@ mod unwrap;
 pub use baked::load_lightmap;
 pub use compare::run_compare;
 pub use estimators::{sample_position, PhotonEstimator, PhotonIndirect, RadiosityEstimator};
+pub use memory::{max_photons, memory_limit_bytes, MemoryEstimate, MemoryLimit};
 pub use progress::{peak_memory_mib, Progress, Stage, StageTiming};
 pub use render::{compare_images, run_render, CameraChoice, RenderIndirect, RenderOptions};
 pub use report::{
     AtlasReport, GlbReport, PhotonReport, ProbeReport, RadiosityReport, Report, TexelsPerPatch,
 };
-pub use settings::{
-    max_photons, max_threads, memory_limit_bytes, validate_for_scene, validate_threads,
-};
+pub use settings::{max_threads, validate_for_scene, validate_threads};
 pub use unwrap::{unwrap, SceneAtlas};
 
 use crate::error::{Error, Result};
@@ -183,6 +183,8 @@ pub struct BakeOptions {
     pub probes: bool,
     /// Most probe candidates (`--max-probes`).
     pub max_probes: u32,
+    /// Most bytes the bake may take (`--max-memory`); `None`: half the machine's memory.
+    pub max_memory: Option<u64>,
 }
 
 impl BakeOptions {
@@ -209,6 +211,7 @@ impl BakeOptions {
             glb_encoding: LightmapEncoding::default(),
             probes: false,
             max_probes: DEFAULT_MAX_PROBES,
+            max_memory: None,
         }
     }
 
@@ -273,10 +276,10 @@ struct MethodMap {
 pub fn run_bake(opts: &BakeOptions, progress: &mut Progress) -> Result<Baked> {
     opts.validate()?;
     let out = opts.out_dir();
-    let scene = load_scene(opts, progress)?;
+    let (scene, sizes) = load_scene(opts, progress)?;
     let dir = OutputDir::create(&out).map_err(|e| Error::output(&out, e))?;
-    let report =
-        bake_into(&dir, opts, &scene, progress).map_err(|e| e.with_folder(dir.path(), &out))?;
+    let report = bake_into(&dir, opts, &scene, &sizes, progress)
+        .map_err(|e| e.with_folder(dir.path(), &out))?;
     let out = dir.commit().map_err(|e| Error::output(&out, e))?;
     if opts.method == Method::Both {
         run_compare(&out, progress)?;
@@ -289,6 +292,7 @@ fn bake_into(
     dir: &OutputDir,
     opts: &BakeOptions,
     scene: &Scene,
+    sizes: &memory::BakeSizes,
     progress: &mut Progress,
 ) -> Result<Report> {
     let quality = opts.quality.settings();
@@ -300,9 +304,16 @@ fn bake_into(
     let stage = progress.stage("atlas", 0);
     let scene_atlas = unwrap(scene, &atlas_settings)?;
     progress.finish(stage);
+    let limit = MemoryLimit::new(opts.max_memory);
+    let sizes = memory::atlas_sizes(sizes, &scene_atlas.atlas, quality.samples_per_texel);
+    let memory_estimate = memory::bake_estimate(opts, &sizes);
+    memory_estimate.check("the bake", &limit)?;
+    progress.note(&format!("memory estimate: {}", memory_estimate.describe()));
     let stage = progress.stage("texels", 1000);
     let layout = scene_atlas.texels(scene, quality.samples_per_texel, &stage.fraction());
     progress.finish(stage);
+    memory::bake_estimate(opts, &memory::layout_sizes(&sizes, &layout))
+        .check("the bake", &limit)?;
     let inputs = BakeInputs {
         opts,
         quality,
@@ -364,6 +375,9 @@ fn bake_into(
         stages: progress.timings.clone(),
         seconds: progress.timings.iter().map(|t| t.seconds).sum(),
         peak_memory_mib: peak_memory_mib(),
+        memory_estimate_mib: memory_estimate.peak_mib(),
+        max_memory_mib: limit.bytes as f64 / (1024.0 * 1024.0),
+        memory_estimate,
     };
     report.write(dir.path())?;
     report.write_html(dir.path())?;
@@ -371,8 +385,8 @@ fn bake_into(
 }
 
 /// Loads the scene (stage "load"), refuses one without lights and checks the settings
-/// against it; prints the loader's warnings.
-fn load_scene(opts: &BakeOptions, progress: &mut Progress) -> Result<Scene> {
+/// against it; prints the loader's warnings. Returns it with the memory estimate's counts.
+fn load_scene(opts: &BakeOptions, progress: &mut Progress) -> Result<(Scene, memory::BakeSizes)> {
     let stage = progress.stage("load", 0);
     let scene = crate::scene::load(&opts.scene)?;
     if scene.lights.is_empty() {
@@ -382,12 +396,15 @@ fn load_scene(opts: &BakeOptions, progress: &mut Progress) -> Result<Scene> {
         ));
     }
     // Before the stage's line, so that a bad setting prints one line.
-    validate_for_scene(opts, &scene)?;
+    let density = opts
+        .texels_per_unit
+        .unwrap_or_else(|| default_density(&scene, opts.quality.settings().texel_budget));
+    let sizes = validate_for_scene(opts, &scene, density)?;
     progress.finish(stage);
     for w in &scene.warnings {
         progress.note(&format!("warning: {}: {w}", opts.scene.display()));
     }
-    Ok(scene)
+    Ok((scene, sizes))
 }
 
 /// `--texels-per-unit`, or the default density lowered for a large scene (with a note).

@@ -88,6 +88,9 @@ impl Progress {
         let seconds = stage.start.elapsed().as_secs_f64();
         stage.bar.finish_and_clear();
         let peak_memory_mib = peak_memory_mib();
+        // What the stage freed goes back to the system, so that later stages' peaks count
+        // what is alive (see `pipeline::memory`).
+        super::memory::release_free_memory();
         if !self.quiet {
             eprintln!(
                 "{:<12} {:>8.2} s   peak {:>7.1} MiB",

@@ -98,6 +98,17 @@ pub struct RenderOptions {
     /// Exposure compensation of the PNG in stops (EV) over the automatic exposure, which maps
     /// the image's log-average luminance to middle grey.
     pub exposure_stops: f32,
+    /// Most bytes the render may take (`--max-memory`); `None`: half the machine's memory.
+    pub max_memory: Option<u64>,
+}
+
+impl RenderOptions {
+    /// The bake whose light maps are read: `lightmaps`, or `baked/<scene>/`.
+    pub fn lightmaps_dir(&self) -> PathBuf {
+        self.lightmaps
+            .clone()
+            .unwrap_or_else(|| default_out_dir(&self.scene))
+    }
 }
 
 /// Photon-map final gathering at render time.
@@ -142,10 +153,7 @@ struct RenderReport<'a> {
 /// when it holds no bake.
 pub fn run_render(opts: &RenderOptions, progress: &mut Progress) -> Result<Vec<PathBuf>> {
     opts.validate()?;
-    let baked = opts
-        .lightmaps
-        .clone()
-        .unwrap_or_else(|| default_out_dir(&opts.scene));
+    let baked = opts.lightmaps_dir();
     if opts.indirect == RenderIndirect::Lightmap && !super::settings::holds_bake(&baked) {
         progress.note(&format!(
             "no light maps in {}: baking them first",
@@ -154,12 +162,18 @@ pub fn run_render(opts: &RenderOptions, progress: &mut Progress) -> Result<Vec<P
         let bake = BakeOptions {
             out: Some(baked.clone()),
             seed: opts.seed,
+            max_memory: opts.max_memory,
             ..BakeOptions::new(opts.scene.clone())
         };
         super::run_bake(&bake, progress)?;
     }
     let stage = progress.stage("load", 0);
     let scene = crate::scene::load(&opts.scene)?;
+    super::memory::render_estimate(
+        opts,
+        &super::memory::RenderSizes::before_load(opts, &baked).after_load(opts, &scene),
+    )
+    .check("the render", &super::MemoryLimit::new(opts.max_memory))?;
     progress.finish(stage);
     let camera = opts.camera.resolve(&scene)?;
 

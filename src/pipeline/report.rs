@@ -6,6 +6,7 @@
 
 use super::compare::ConvergencePoint;
 use super::estimators::PhotonIndirect;
+use super::memory::MemoryEstimate;
 use super::progress::StageTiming;
 use super::{Method, Quality, QualitySettings};
 use crate::error::{Error, Result};
@@ -57,6 +58,16 @@ pub struct Report {
     pub seconds: f64,
     /// Peak resident memory of the bake, in MiB (Linux; 0 elsewhere).
     pub peak_memory_mib: f64,
+    /// The bake's estimated peak memory in MiB, made right after the unwrap, before the texels
+    /// were rasterised (0 in reports from before it).
+    #[serde(default)]
+    pub memory_estimate_mib: f64,
+    /// The limit it was checked against (`--max-memory`, or half the machine's memory), in MiB.
+    #[serde(default)]
+    pub max_memory_mib: f64,
+    /// That estimate's phases and their parts, in bytes.
+    #[serde(default)]
+    pub memory_estimate: MemoryEstimate,
 }
 
 /// The light-map atlas: its size, and what render and compare need to rebuild it exactly.

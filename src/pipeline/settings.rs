@@ -3,9 +3,13 @@
 //! [`validate_for_scene`] for the settings whose cost depends on the scene (patch size,
 //! texel density) right after loading it, before anything is written.
 //!
+//! Memory is checked in the same places: each check adds the parts of the estimate
+//! ([`super::memory`]) known by then.
+//!
 //! A bad setting is an [`Error::Setting`] naming the flag as the CLI spells it, on one line:
 //! `--patch-size must be a finite number > 0 (got NaN)`.
 
+use super::memory::{self, BakeSizes, MemoryLimit, RenderSizes};
 use super::{BakeOptions, Method, RenderIndirect, RenderOptions};
 use crate::error::{Error, Result};
 use crate::output::{occupant, Occupant};
@@ -41,30 +45,6 @@ pub const MAX_SPP: u32 = 1 << 16;
 /// Largest exposure compensation in stops, either way.
 pub const MAX_EXPOSURE_STOPS: f32 = 64.0;
 
-/// Stored photons per emitted photon assumed by the memory estimate: a photon stores at
-/// every diffuse bounce (the Cornell box stores about 2.4 per emitted photon), plus the k-d
-/// tree's copy.
-const STORED_PER_EMITTED: u64 = 8;
-
-/// Memory the photon maps may take: half the machine's RAM (`MemTotal` in /proc/meminfo),
-/// or 16 GB where that cannot be read.
-pub fn memory_limit_bytes() -> u64 {
-    std::fs::read_to_string("/proc/meminfo")
-        .ok()
-        .and_then(|info| {
-            let line = info.lines().find(|l| l.starts_with("MemTotal:"))?;
-            let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-            Some(kib * 1024 / 2)
-        })
-        .unwrap_or(16 << 30)
-}
-
-/// Most photons whose maps fit [`memory_limit_bytes`].
-pub fn max_photons() -> u64 {
-    let per_photon = (std::mem::size_of::<crate::photon::Photon>() as u64) * STORED_PER_EMITTED;
-    memory_limit_bytes() / per_photon
-}
-
 /// Most worker threads: 4 × the available parallelism, and at least 64.
 pub fn max_threads() -> usize {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -83,8 +63,9 @@ impl BakeOptions {
     /// Checks every setting's range (those that need the scene are in
     /// [`validate_for_scene`]) and that `--out` replaces nothing kiln did not write.
     pub fn validate(&self) -> Result<()> {
+        let limit = MemoryLimit::new(self.max_memory);
         if let Some(photons) = self.photons {
-            validate_photons(photons)?;
+            validate_photons(photons, &limit)?;
         }
         if let Some(tpu) = self.texels_per_unit {
             positive("--texels-per-unit", tpu)?;
@@ -112,6 +93,7 @@ impl BakeOptions {
                 format!("must be a number in (0, 1) (got {})", self.tolerance),
             ));
         }
+        memory::bake_check_before_load(self, &limit)?;
         let out = self.out_dir();
         if self.force {
             return Ok(());
@@ -137,9 +119,14 @@ impl BakeOptions {
 }
 
 /// The settings whose cost depends on the scene, checked right after loading it: the
-/// radiosity patch count of `--patch-size` (and the explicit-matrix solvers' limit), and the
-/// texels of surface at `--texels-per-unit`.
-pub fn validate_for_scene(opts: &BakeOptions, scene: &Scene) -> Result<()> {
+/// radiosity patch count of `--patch-size` (and the explicit-matrix solvers' limit), the
+/// texels of surface at `--texels-per-unit`, and the memory estimate with the counts known
+/// now (at `texels_per_unit`, the density the bake will use), which it returns.
+pub fn validate_for_scene(
+    opts: &BakeOptions,
+    scene: &Scene,
+    texels_per_unit: f32,
+) -> Result<BakeSizes> {
     if let Some(tpu) = opts.texels_per_unit {
         let area: f64 = scene.triangles.iter().map(|t| t.area() as f64).sum();
         let texels = area * (tpu as f64).powi(2);
@@ -180,7 +167,9 @@ pub fn validate_for_scene(opts: &BakeOptions, scene: &Scene) -> Result<()> {
             ));
         }
     }
-    Ok(())
+    let sizes = BakeSizes::after_load(opts, scene, texels_per_unit);
+    memory::bake_estimate(opts, &sizes).check("the bake", &MemoryLimit::new(opts.max_memory))?;
+    Ok(sizes)
 }
 
 impl RenderOptions {
@@ -200,8 +189,9 @@ impl RenderOptions {
             ));
         }
         in_range("--spp", self.spp as u64, 1, MAX_SPP as u64)?;
+        let limit = MemoryLimit::new(self.max_memory);
         if self.indirect == RenderIndirect::Gather {
-            validate_photons(self.photons)?;
+            validate_photons(self.photons, &limit)?;
         }
         if !(-MAX_EXPOSURE_STOPS..=MAX_EXPOSURE_STOPS).contains(&self.exposure_stops) {
             return Err(Error::setting(
@@ -227,6 +217,8 @@ impl RenderOptions {
                 ));
             }
         }
+        let sizes = RenderSizes::before_load(self, &self.lightmaps_dir());
+        memory::render_estimate(self, &sizes).check("the render", &limit)?;
         Ok(())
     }
 }
@@ -236,19 +228,21 @@ pub(super) fn holds_bake(dir: &Path) -> bool {
     matches!(occupant(dir), Ok(Occupant::KilnBake))
 }
 
-/// `--photons`: 1 to [`max_photons`].
-fn validate_photons(photons: u64) -> Result<()> {
-    let max = max_photons();
+/// `--photons`: 1 to [`memory::max_photons`] of the memory limit.
+fn validate_photons(photons: u64, limit: &MemoryLimit) -> Result<()> {
+    let max = memory::max_photons(limit.bytes);
     if (1..=max).contains(&photons) {
         return Ok(());
     }
     Err(Error::setting(
         "--photons",
         format!(
-            "must be from 1 to {max}: up to {STORED_PER_EMITTED} stored photons of {} bytes \
-             each per emitted photon within the {:.1} GB memory limit (got {photons})",
-            std::mem::size_of::<crate::photon::Photon>(),
-            memory_limit_bytes() as f64 / 1e9
+            "must be from 1 to {max}: up to {} stored photons of {} bytes each while the maps \
+             are built, per emitted photon, within the {} memory limit (--max-memory) \
+             (got {photons})",
+            memory::STORED_PER_EMITTED,
+            crate::photon::PhotonMap::BUILD_BYTES_PER_PHOTON,
+            memory::format_bytes(limit.bytes)
         ),
     ))
 }

@@ -184,6 +184,21 @@ impl<'a> HemicubeFormFactors<'a> {
     pub fn hemicube(&self) -> &Hemicube {
         &self.cube
     }
+
+    /// Bytes shared by every row at `resolution` cells a side over `triangles` scene
+    /// triangles: ΔF per cell and the triangles' corners.
+    pub fn shared_bytes(resolution: usize, triangles: u64) -> u64 {
+        (3 * resolution * resolution * std::mem::size_of::<f32>()) as u64
+            + triangles * std::mem::size_of::<[Vec3; 3]>() as u64
+    }
+
+    /// Bytes of one worker thread's [`HemicubeScratch`] at `resolution` over `patches`
+    /// patches: 1/depth and the item per cell, room for every patch drawn.
+    pub fn scratch_bytes(resolution: usize, patches: u64) -> u64 {
+        let cells = (3 * resolution * resolution) as u64;
+        cells * (std::mem::size_of::<f32>() + std::mem::size_of::<u32>()) as u64
+            + patches * std::mem::size_of::<Drawn>() as u64
+    }
 }
 
 /// Bit k set when the view-space point v = (a, b, depth) of a face is outside clip plane k

@@ -148,12 +148,33 @@ fn cases() -> Vec<Case> {
         case(bake("--probes --max-probes 0"), "--max-probes"),
         case(bake("--probes --max-probes 2000000"), "--max-probes"),
         case(bake("--threads 100000"), "--threads"),
+        case(bake("--max-memory 0"), "--max-memory"),
+        case(bake("--max-memory -1G"), "--max-memory"),
+        case(bake("--max-memory NaN"), "--max-memory"),
+        case(bake("--max-memory inf"), "--max-memory"),
+        case(bake("--max-memory lots"), "--max-memory"),
+        case(bake("--max-memory 12Q"), "--max-memory"),
+        case(bake("--max-memory 1e400"), "--max-memory"),
+        // Below the process itself (before loading), and below the Cornell box's estimate
+        // (after loading, before anything is written).
+        case(bake("--max-memory 1M"), "--max-memory"),
+        case(bake("--max-memory 30M"), "--max-memory"),
+        case(
+            bake("--method radiosity --hemicube 2048 --max-memory 64M"),
+            "--hemicube",
+        ),
         case(bake("--threads 0"), "--threads"),
         case(render("--width 100000 --height 100000"), "--width"),
         case(render("--width 0"), "--width"),
         case(render("--height 0"), "--height"),
         case(render("--width 16384 --height 16384"), "--width"),
         case(render("--spp 0"), "--spp"),
+        case(render("--max-memory 0"), "--max-memory"),
+        case(render("--max-memory 1M"), "--max-memory"),
+        case(
+            render("--width 8192 --height 8192 --max-memory 512M"),
+            "--width",
+        ),
         case(render("--exposure NaN"), "--exposure"),
         case(render("--exposure 1e30"), "--exposure"),
         case(

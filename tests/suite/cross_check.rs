@@ -127,6 +127,7 @@ fn lightmap_render_agrees_with_the_path_tracer() {
                 seed,
                 photons: 0,
                 exposure_stops: 0.0,
+                max_memory: None,
             },
             &mut Progress::new(true),
         )

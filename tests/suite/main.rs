@@ -17,6 +17,7 @@ mod lambert;
 mod light;
 mod lightmap_atlas;
 mod material;
+mod memory;
 mod output;
 mod photon;
 mod probes;

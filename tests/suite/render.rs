@@ -519,6 +519,7 @@ fn cameras_are_chosen_by_index_or_name() {
                 seed: 1,
                 photons: 0,
                 exposure_stops: 0.0,
+                max_memory: None,
             },
             &mut Progress::new(true),
         )

@@ -254,6 +254,10 @@ struct RenderArgs {
     /// the EXR is unaffected.
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     exposure: f32,
+    /// Most memory the render may take (8G, 512M, 1.5GiB, bytes); refused before it starts
+    /// when its estimate is larger [default: half the machine's memory].
+    #[arg(long, value_name = "SIZE", value_parser = parse_size, allow_hyphen_values = true)]
+    max_memory: Option<u64>,
 }
 
 /// Default scene of `kiln bake`.
@@ -337,6 +341,15 @@ struct BakeArgs {
     /// (kept in .<out name>.checkpoint beside --out); the result is the same bits.
     #[arg(long)]
     resume: bool,
+    /// Most memory the bake may take (8G, 512M, 1.5GiB, bytes); refused before the large
+    /// allocations when its estimate is larger [default: half the machine's memory].
+    #[arg(long, value_name = "SIZE", value_parser = parse_size, allow_hyphen_values = true)]
+    max_memory: Option<u64>,
+}
+
+/// `--max-memory`: [`pipeline::memory::parse_size`].
+fn parse_size(text: &str) -> Result<u64, String> {
+    pipeline::memory::parse_size(text)
 }
 
 /// `--shard I/N`.
@@ -496,6 +509,7 @@ impl BakeArgs {
             max_probes: self.max_probes,
             shard: self.shard,
             resume: self.resume,
+            max_memory: self.max_memory,
             ..BakeOptions::new(self.scene.clone())
         }
     }
@@ -515,6 +529,7 @@ impl From<RenderArgs> for RenderOptions {
             seed: args.seed,
             photons: args.photons,
             exposure_stops: args.exposure,
+            max_memory: args.max_memory,
         }
     }
 }
@@ -589,7 +604,10 @@ fn print_baked(baked: &pipeline::Baked, done: &str, json: bool, quiet: bool) -> 
     let (text, summary) = match &baked.outcome {
         Outcome::Bake(report) => (
             serde_json::to_string_pretty(report)?,
-            format!("{done} in {:.2} s", report.seconds),
+            format!(
+                "{done} in {:.2} s, peak memory {:.0} MiB (estimate {:.0} MiB)",
+                report.seconds, report.peak_memory_mib, report.memory_estimate_mib
+            ),
         ),
         Outcome::Shard(manifest) => (
             serde_json::to_string_pretty(manifest)?,

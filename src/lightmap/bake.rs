@@ -108,6 +108,10 @@ impl Component {
 }
 
 impl Lightmap {
+    /// Bytes per atlas texel: direct and indirect light, the noise, the covered flag.
+    pub const BYTES_PER_TEXEL: usize =
+        2 * std::mem::size_of::<Rgb>() + std::mem::size_of::<f32>() + std::mem::size_of::<bool>();
+
     pub fn texel(&self, i: usize, c: Component) -> Rgb {
         match c {
             Component::Direct => self.direct[i],
@@ -197,6 +201,21 @@ const HALVES: usize = 2;
 /// Most tiles baked together: a band's cache also places records in [`cache::halo_rows`] rows
 /// on either side, so longer bands waste less; shorter ones lose less to an interrupt.
 const BAND_TILES: u32 = 8;
+
+/// Working bytes of [`bake_tiles`] per covered texel: its finished half-bakes (kept for every
+/// tile until the map is assembled) and, in the band being baked, its atlas index, both
+/// halves' sums and smooth light, its record count and a share of the cache records (about
+/// one per 16 covered texels and half-bake, measured on the shipped scenes).
+pub const BAKE_BYTES_PER_COVERED: usize = std::mem::size_of::<HalfBakes>()
+    + std::mem::size_of::<usize>()
+    + std::mem::size_of::<[[Rgb; 3]; HALVES]>()
+    + HALVES * std::mem::size_of::<Rgb>()
+    + std::mem::size_of::<u32>()
+    + cache::RECORD_BYTES / 16;
+
+/// Working bytes of [`bake_tiles`] per atlas texel: the covered flag and the cache's record
+/// slot.
+pub const BAKE_BYTES_PER_TEXEL: usize = std::mem::size_of::<bool>() + std::mem::size_of::<u32>();
 
 /// Bakes `tiles` (indices into the layout's [`TileGrid`], ascending) from `estimator`, each
 /// covered texel as two half-bakes (see the module notes: `estimator` should carry half the

@@ -38,6 +38,9 @@ struct Record {
     r: f32,
 }
 
+/// Bytes of one record.
+pub const RECORD_BYTES: usize = std::mem::size_of::<Record>();
+
 /// The grid spacings of the placement levels: the seed spacing, halved down to 1.
 fn level_spacings(settings: &BakeSettings) -> Vec<usize> {
     let mut spacing = settings.cache_spacing.max(1) as usize;

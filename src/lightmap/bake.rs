@@ -200,7 +200,7 @@ const HALVES: usize = 2;
 
 /// Most tiles baked together: a band's cache also places records in [`cache::halo_rows`] rows
 /// on either side, so longer bands waste less; shorter ones lose less to an interrupt.
-const BAND_TILES: u32 = 8;
+const BAND_TILES: u32 = 16;
 
 /// Working bytes of [`bake_tiles`] per covered texel: its finished half-bakes (kept for every
 /// tile until the map is assembled) and, in the band being baked, its atlas index, both

@@ -1,10 +1,13 @@
 #!/bin/bash
 # Tests slurm-submit.sh and slurm-bake.sh on a real single-node Slurm: installs Slurm and
 # MUNGE from Debian's packages if they are missing, starts munged, slurmctld and slurmd on
-# this host (directly, no systemd), bakes the Cornell box through a job array of N shards and
-# the merge job, and compares the merged bake with one `kiln bake` of the same flags, file by
-# file with cmp. Prints PASS or FAIL on its last line and exits 0 or 1. Not run in CI: it
-# needs root, starts daemons and takes a minute or so.
+# this host (directly, no systemd), and bakes the Cornell box through slurm-submit.sh twice:
+#   preview  --quality preview in N shards;
+#   requeue  --quality preview --texels-per-unit 1000 in 2 shards, task 0 requeued (scontrol
+#            requeue) once it has checkpointed tiles: its second run must resume them.
+# Each merged bake is compared, file by file with cmp, with one `kiln bake` of the same flags.
+# Prints PASS or FAIL on its last line and exits 0 or 1. Not run in CI: it needs root, starts
+# daemons and takes two minutes or so.
 #
 #   tools/batch/test-slurm.sh
 #   KILN=/path/to/kiln KILN_TEST_SHARDS=4 tools/batch/test-slurm.sh
@@ -12,18 +15,20 @@
 # Environment:
 #   KILN               the kiln binary [target/release/kiln of this checkout]; copied into the
 #                      test folder first, so a rebuild during the test cannot mix two builds
-#   KILN_TEST_SHARDS   N, the array's size [3]
+#   KILN_TEST_SHARDS   N for the preview bake [3]
+#   KILN_TEST_REQUEUE  0 skips the requeue bake [1]
 #   KILN_TEST_DIR      the test folder [/tmp/kiln-slurm-test]; replaced at each run
 #   KILN_TEST_PORT     slurmctld's port; slurmd listens on the next one [6817]
-#   KILN_TEST_TIMEOUT  seconds to wait for the merge job [1800: on a shared machine a job
+#   KILN_TEST_TIMEOUT  seconds to wait for each merge job [1800: on a shared machine a job
 #                      may wait long for a slot]
 #
 # The test folder holds everything, so nothing in /etc is changed and the logs stay after
-# the run: etc/slurm.conf, munge/ (key, munged.log), run/ (munged's socket), slurm/ (state,
-# spool, slurmctld.log, slurmd.log), single/ (the one-machine bake), merged/ and
-# merged.shards/ (the shards, their checkpoints while they run, and logs/ with each job's
-# output). The daemons are stopped when the script exits, however it exits; should it be
-# killed with SIGKILL, stop them by the pids in slurm/*.pid and munge/munged.pid.
+# the run: etc/slurm.conf, munge/ (key, munged.out), run/ (munged's socket), slurm/ (state,
+# spool, slurmctld.log, slurmd.log), and for each bake NAME (preview, requeue): NAME.single/
+# (the one-machine bake), NAME/ (the merged bake) and NAME.shards/ (the shards, their
+# checkpoints while they run, and logs/ with each job's output). The daemons are stopped when
+# the script exits, however it exits; should it be killed with SIGKILL, stop them by the pids
+# in slurm/*.pid and munge/munged.pid.
 #
 # Slurm's jobs use at most 2 CPUs in all: the node offers what `slurmd -C` reports, and each
 # job asks for one CPU (kiln --threads 1). Where /work/bin/slot exists (a machine shared by
@@ -144,6 +149,7 @@ SchedulerType=sched/backfill
 SelectType=select/cons_tres
 SelectTypeParameters=CR_CPU
 MpiDefault=none
+MailProg=/bin/true
 ReturnToService=2
 MinJobAge=3600
 $node NodeAddr=127.0.0.1 State=UNKNOWN
@@ -163,63 +169,112 @@ for _ in $(seq 60); do
 done
 [[ $state == idle ]] || fail "node $host is '$state', not idle; see $dir/slurm/*.log"
 version=$(sinfo --version)
-say "$version: controller and node $host ($(sed 's/ RealMemory.*//; s/^NodeName=[^ ]* //' <<< "$node")), $n shards"
-say "load before: $(cut -d ' ' -f 1-3 /proc/loadavg)"
-
-# The reference: one bake on one machine, same flags.
-t0=$EPOCHREALTIME
-"$kiln" bake "$scene" "${flags[@]}" --threads 1 --out "$dir/single" -q
-say "single bake: $(since "$t0") s"
-
-# The bake through Slurm: N shard tasks of one CPU each, then the merge.
-t0=$EPOCHREALTIME
-read -r array_id merge_id < <(KILN=$kiln KILN_CPUS=1 \
-  "$repo/tools/batch/slurm-submit.sh" "$scene" "$n" "$dir/merged" "${flags[@]}")
-[[ -n ${merge_id:-} ]] || fail "slurm-submit.sh printed no job ids"
-say "submitted array job $array_id (tasks 0-$((n - 1))) and merge job $merge_id"
+say "$version: controller and node $host ($(sed 's/ RealMemory.*//; s/^NodeName=[^ ]* //' <<< "$node")); load $(cut -d ' ' -f 1-3 /proc/loadavg)"
 
 job_state() { scontrol show job -o "$1" 2> /dev/null | sed -n 's/.* JobState=\([A-Z_]*\).*/\1/p'; }
-merge_state=
-for _ in $(seq "$timeout"); do
-  merge_state=$(job_state "$merge_id")
-  case $merge_state in
-    PENDING | RUNNING | CONFIGURING | COMPLETING | REQUEUED | "") sleep 1 ;;
-    *) break ;;
-  esac
-done
-say "submit to merge $merge_state: $(since "$t0") s"
-say "load after: $(cut -d ' ' -f 1-3 /proc/loadavg)"
 
-# Each job's state, exit code and run time as the controller recorded them.
-ok=true
-while read -r line; do
-  id=$(sed -n 's/^JobId=\([0-9]*\).*/\1/p' <<< "$line")
-  task=$(sed -n 's/.* ArrayTaskId=\([0-9]*\).*/\1/p' <<< "$line")
-  name=$(sed -n 's/.* JobName=\([^ ]*\).*/\1/p' <<< "$line")
-  st=$(sed -n 's/.* JobState=\([A-Z_]*\).*/\1/p' <<< "$line")
-  code=$(sed -n 's/.* ExitCode=\([0-9:]*\).*/\1/p' <<< "$line")
-  run=$(sed -n 's/.* RunTime=\([0-9:-]*\).*/\1/p' <<< "$line")
-  log=$dir/merged.shards/logs/$name-$id.out
-  [[ -z $task ]] || log=$dir/merged.shards/logs/$name-${array_id}_$task.out
-  # kiln's own time, from its last line ("baked ... in 2.73 s", "merged ... in 2.31 s"): the
-  # rest of the job's run time is spent starting, and waiting for a slot
-  secs=$(sed -n 's/^\(baked\|merged\) .* in \([0-9.]*\) s -> .*/\2/p' "$log" 2> /dev/null || true)
-  say "  job $id${task:+ (${array_id}_$task)} $name: $st, exit $code, ran $run${secs:+, kiln $secs s}"
-  [[ $st == COMPLETED && $code == 0:0 ]] || ok=false
-done < <(scontrol show job -o "$array_id"; scontrol show job -o "$merge_id")
-$ok || fail "a job did not complete; logs in $dir/merged.shards/logs/"
+# single NAME FLAGS...: the reference, one bake on one machine into NAME.single/.
+single() {
+  local name=$1 t0=$EPOCHREALTIME
+  shift
+  "$kiln" bake "$scene" "$@" --threads 1 --out "$dir/$name.single" -q
+  say "$name: single bake $(since "$t0") s"
+}
 
-# The merged bake against the single one: every light map (photon/) and scene.glb, byte for
-# byte. report.json and report.html differ (timings, and the merge's own report).
-compared=0
-for f in "$dir"/single/photon/* "$dir/single/scene.glb"; do
-  rel=${f#"$dir/single/"}
-  cmp "$f" "$dir/merged/$rel" || ok=false
-  compared=$((compared + 1))
-done
-extra=$(cd "$dir/merged" && find photon scene.glb -type f | sort |
-  comm -13 <(cd "$dir/single" && find photon scene.glb -type f | sort) -)
-[[ -z $extra ]] || { say "only in the merged bake: $extra"; ok=false; }
-$ok || fail "the merged bake differs from the single bake"
-say "$compared files identical (photon/*, scene.glb): merged/ and single/"
+# submit NAME N FLAGS...: the bake through Slurm, N shard tasks of one CPU each into
+# NAME.shards/, then the merge into NAME/. Sets array_id, merge_id and t0.
+submit() {
+  local name=$1 shards=$2
+  shift 2
+  t0=$EPOCHREALTIME
+  read -r array_id merge_id < <(KILN=$kiln KILN_CPUS=1 \
+    "$repo/tools/batch/slurm-submit.sh" "$scene" "$shards" "$dir/$name" "$@")
+  [[ -n $merge_id ]] || fail "slurm-submit.sh printed no job ids"
+  say "$name: submitted array job $array_id (tasks 0-$((shards - 1))) and merge job $merge_id"
+}
+
+# finish NAME: waits for the merge, prints each job's state, exit code and run time as the
+# controller recorded them, and compares NAME/ with NAME.single/: every light map (photon/)
+# and scene.glb, byte for byte (report.json and report.html differ: timings, and the merge's
+# own report).
+finish() {
+  local name=$1 merge_state='' line id task job st code run restarts log secs ok=true
+  for _ in $(seq "$timeout"); do
+    merge_state=$(job_state "$merge_id")
+    case $merge_state in
+      PENDING | RUNNING | CONFIGURING | COMPLETING | REQUEUED | "") sleep 1 ;;
+      *) break ;;
+    esac
+  done
+  say "$name: submit to merge $merge_state in $(since "$t0") s; load $(cut -d ' ' -f 1-3 /proc/loadavg)"
+  while read -r line; do
+    id=$(sed -n 's/^JobId=\([0-9]*\).*/\1/p' <<< "$line")
+    task=$(sed -n 's/.* ArrayTaskId=\([0-9]*\).*/\1/p' <<< "$line")
+    job=$(sed -n 's/.* JobName=\([^ ]*\).*/\1/p' <<< "$line")
+    st=$(sed -n 's/.* JobState=\([A-Z_]*\).*/\1/p' <<< "$line")
+    code=$(sed -n 's/.* ExitCode=\([0-9:]*\).*/\1/p' <<< "$line")
+    run=$(sed -n 's/.* RunTime=\([0-9:-]*\).*/\1/p' <<< "$line")
+    restarts=$(sed -n 's/.* Restarts=\([0-9]*\).*/\1/p' <<< "$line")
+    log=$dir/$name.shards/logs/$job-$id.out
+    [[ -z $task ]] || log=$dir/$name.shards/logs/$job-${array_id}_$task.out
+    # kiln's own time, from its last line ("baked ... in 2.73 s ->", "merged ... in 2.31 s,"):
+    # the rest of the job's run time is spent starting, and waiting for a slot
+    secs=$(sed -n 's/^\(baked\|merged\) .* in \([0-9.]*\) s[ ,].*/\2/p' "$log" 2> /dev/null | tail -n 1 || true)
+    say "  job $id${task:+ (${array_id}_$task)} $job: $st, exit $code, ran $run${secs:+, kiln $secs s}, restarts ${restarts:-?}"
+    [[ $st == COMPLETED && $code == 0:0 ]] || ok=false
+  done < <(scontrol show job -o "$array_id"; scontrol show job -o "$merge_id")
+  $ok || fail "$name: a job did not complete; logs in $dir/$name.shards/logs/"
+
+  local f rel compared=0 extra
+  for f in "$dir/$name.single"/photon/* "$dir/$name.single/scene.glb"; do
+    rel=${f#"$dir/$name.single/"}
+    cmp "$f" "$dir/$name/$rel" || ok=false
+    compared=$((compared + 1))
+  done
+  extra=$(cd "$dir/$name" && find photon scene.glb -type f | sort |
+    comm -13 <(cd "$dir/$name.single" && find photon scene.glb -type f | sort) -)
+  [[ -z $extra ]] || { say "only in $name/: $extra"; ok=false; }
+  $ok || fail "$name: the merged bake differs from the single bake"
+  say "$name: $compared files identical (photon/*, scene.glb) in $name/ and $name.single/"
+}
+
+# 1. The Cornell box in preview, N shards.
+single preview "${flags[@]}"
+submit preview "$n" "${flags[@]}"
+finish preview
+
+# 2. A requeued task resumes its checkpoint. kiln checkpoints a band of up to 8 tiles at a
+# time, so the Cornell box is baked finer (--texels-per-unit 1000: 14 tiles a shard, about
+# 20 s on one thread) in 2 shards; as soon as task 0 has checkpointed its first band, it is
+# requeued (Slurm stops it with SIGTERM and runs it again). Its second run must say it resumed
+# those tiles, and the merge must still give the single bake's bits.
+requeue_flags=(--quality preview --texels-per-unit 1000)
+if [[ ${KILN_TEST_REQUEUE:-1} == 1 ]]; then
+  single requeue "${requeue_flags[@]}"
+  submit requeue 2 "${requeue_flags[@]}"
+  checkpoint=$dir/requeue.shards/.0.checkpoint
+  tiles=0
+  for _ in $(seq $((timeout * 10))); do
+    tiles=$(find "$checkpoint" -name '*.tile' 2> /dev/null | wc -l || true)
+    [[ $tiles -eq 0 ]] || break
+    [[ $(job_state "${array_id}_0") != COMPLETED ]] ||
+      fail "requeue: task ${array_id}_0 finished before a tile of its checkpoint was seen"
+    sleep 0.1
+  done
+  scontrol requeue "${array_id}_0"
+  say "requeue: requeued task ${array_id}_0, tiles in its checkpoint: $tiles"
+  # Slurm holds a requeued job for about two minutes before it may start again: once it is
+  # pending, let it start now.
+  for _ in $(seq 100); do
+    [[ $(job_state "${array_id}_0") != PENDING ]] || break
+    sleep 0.2
+  done
+  scontrol update JobId="${array_id}_0" StartTime=now ||
+    say "requeue: could not move ${array_id}_0's start forward; it starts in about two minutes"
+  finish requeue
+  resumed=$(sed -n 's/^resuming: \([0-9]*\) finished tiles .*/\1/p' \
+    "$dir/requeue.shards/logs/kiln-bake-${array_id}_0.out" | tail -n 1 || true)
+  [[ ${resumed:-0} -ge 1 ]] || fail "requeue: the second run of task ${array_id}_0 resumed ${resumed:-no} tiles"
+  say "requeue: the second run of ${array_id}_0 resumed $resumed finished tiles"
+fi
 echo PASS

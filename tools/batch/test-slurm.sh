@@ -121,7 +121,10 @@ munge -S "$dir/run/munge.socket" -n | unmunge -S "$dir/run/munge.socket" > /dev/
 
 # slurm.conf: this host is the controller and the one node, with the CPUs and memory that
 # slurmd -C finds (its first line, without UpTime). Root runs everything; no cgroups, no
-# accounting database. MinJobAge keeps finished jobs visible to scontrol for an hour.
+# accounting database. MinJobAge keeps finished jobs visible to scontrol for an hour;
+# cred_expire (the job credential's lifetime, 120 s by default) is also how long a requeued
+# job waits before it may start again, and a job started sooner is refused ("Job credential
+# revoked"), so it is shortened to 20 s for the requeue bake.
 node=$(slurmd -C | head -n 1)
 host=$(sed -n 's/^NodeName=\([^ ]*\).*/\1/p' <<< "$node")
 [[ -n $host ]] || fail "slurmd -C printed no NodeName: $node"
@@ -134,7 +137,7 @@ SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
 CredType=cred/munge
-AuthInfo=socket=$dir/run/munge.socket
+AuthInfo=socket=$dir/run/munge.socket,cred_expire=20
 StateSaveLocation=$dir/slurm/state
 SlurmdSpoolDir=$dir/slurm/spool
 SlurmctldPidFile=$dir/slurm/slurmctld.pid
@@ -263,14 +266,6 @@ if [[ ${KILN_TEST_REQUEUE:-1} == 1 ]]; then
   done
   scontrol requeue "${array_id}_0"
   say "requeue: requeued task ${array_id}_0, tiles in its checkpoint: $tiles"
-  # Slurm holds a requeued job for about two minutes before it may start again: once it is
-  # pending, let it start now.
-  for _ in $(seq 100); do
-    [[ $(job_state "${array_id}_0") != PENDING ]] || break
-    sleep 0.2
-  done
-  scontrol update JobId="${array_id}_0" StartTime=now ||
-    say "requeue: could not move ${array_id}_0's start forward; it starts in about two minutes"
   finish requeue
   resumed=$(sed -n 's/^resuming: \([0-9]*\) finished tiles .*/\1/p' \
     "$dir/requeue.shards/logs/kiln-bake-${array_id}_0.out" | tail -n 1 || true)

@@ -41,9 +41,17 @@ pub struct LoadStats {
 
 /// Loads the glTF scene at `path` and builds its BVH.
 pub fn load(path: &Path) -> Result<Scene> {
+    let bytes = std::fs::read(path).map_err(|e| Error::input(path, format!("cannot read: {e}")))?;
+    load_bytes(path, &bytes)
+}
+
+/// Loads the glTF scene whose file (.gltf or .glb) holds `bytes`, and builds its BVH: [`load`]
+/// without the read, for callers that hold the bytes (the fuzz targets). `path` names the file
+/// in errors and is the folder its relative URIs resolve against; it need not exist.
+pub fn load_bytes(path: &Path, bytes: &[u8]) -> Result<Scene> {
     let bad = |m: String| Error::input(path, m);
-    let bytes = std::fs::read(path).map_err(|e| bad(format!("cannot read: {e}")))?;
-    let unvalidated = gltf::Gltf::from_slice_without_validation(&bytes)
+    validate::glb_header(path, bytes)?;
+    let unvalidated = gltf::Gltf::from_slice_without_validation(bytes)
         .map_err(|e| bad(format!("not a glTF file: {}", describe(&e))))?;
     for ext in unvalidated.extensions_required() {
         if !SUPPORTED_EXTENSIONS.contains(&ext) {
@@ -52,16 +60,16 @@ pub fn load(path: &Path) -> Result<Scene> {
             )));
         }
     }
-    let json_bytes = match gltf::Glb::from_slice(&bytes) {
+    let json_bytes = match gltf::Glb::from_slice(bytes) {
         Ok(glb) => glb.json,
-        Err(_) => std::borrow::Cow::Borrowed(&bytes[..]),
+        Err(_) => std::borrow::Cow::Borrowed(bytes),
     };
     let json: serde_json::Value =
         serde_json::from_slice(&json_bytes).map_err(|e| bad(format!("not a glTF file: {e}")))?;
     validate::id_sizes(path, &json)?;
     validate::attribute_references(path, unvalidated.document.as_json())?;
     let gltf::Gltf { document, mut blob } = validate::guarded(path, "validation", || {
-        gltf::Gltf::from_slice(&bytes).map_err(|e| bad(format!("invalid glTF: {}", describe(&e))))
+        gltf::Gltf::from_slice(bytes).map_err(|e| bad(format!("invalid glTF: {}", describe(&e))))
     })?;
     let doc = &document;
     validate::document(path, doc, bytes.starts_with(b"glTF"))?;

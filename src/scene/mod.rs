@@ -14,7 +14,7 @@ mod summary;
 mod validate;
 
 pub use direct::{DirectLight, DirectSampling};
-pub use load::{load, srgb_to_linear, LoadStats};
+pub use load::{load, load_bytes, srgb_to_linear, LoadStats};
 pub use summary::{LightSummary, MaterialKinds, SceneSummary};
 
 use crate::geometry::{Aabb, Bvh, Hit, Ray, SurfacePosition, Triangle};

@@ -9,9 +9,10 @@
 //! `Option::unwrap`, a slice index) or read bytes as the wrong type. Loading therefore runs in
 //! five steps, each before the reads it protects:
 //!
-//! 0. [`id_sizes`] and [`attribute_references`], before the crate parses ids (it keeps their
-//!    low 32 bits) and validates (it indexes `accessors` with a primitive's POSITION index
-//!    before checking it).
+//! 0. [`glb_header`], [`id_sizes`] and [`attribute_references`], before the crate reads a
+//!    GLB's header (it subtracts the header's size from the length it declares), parses ids
+//!    (it keeps their low 32 bits) and validates (it indexes `accessors` with a primitive's
+//!    POSITION index before checking it).
 //! 1. [`document`]: the JSON alone: asset.version, buffers, bufferViews, accessors (count,
 //!    alignment, stride, bounds, sparse layout), each mesh attribute's and index accessor's
 //!    type, images, and the node graph (one parent per node, no cycle, scenes list roots).
@@ -58,6 +59,29 @@ pub const MAX_UNBACKED_ELEMENTS: usize = 1 << 24;
 /// sun's radiance is about 2·10⁷ W/(m²·sr)) and far enough below f32's 3.4·10³⁸ that powers
 /// and their sums stay finite.
 pub const MAX_RADIOMETRIC: f32 = 1e12;
+
+/// Bytes in a GLB's header: magic, version, length.
+const GLB_HEADER_BYTES: u32 = 12;
+
+/// Checks that a GLB (a file starting with the magic `glTF`) declares a length of at least its
+/// own header (step 0 of the module doc): the crate subtracts the header's 12 bytes from it
+/// unchecked, which overflows (a panic where overflow is checked) for a smaller one.
+pub fn glb_header(path: &Path, bytes: &[u8]) -> Result<()> {
+    let Some(length) = bytes.strip_prefix(b"glTF").and_then(|rest| rest.get(4..8)) else {
+        return Ok(());
+    };
+    let length = u32::from_le_bytes(length.try_into().expect("4 bytes"));
+    if length < GLB_HEADER_BYTES {
+        return Err(Error::input(
+            path,
+            format!(
+                "not a glTF file: its GLB header declares a length of {length} bytes, less than \
+                 the header's own {GLB_HEADER_BYTES}"
+            ),
+        ));
+    }
+    Ok(())
+}
 
 /// The JSON keys whose values are glTF ids (indices into a top-level array), alone or in an
 /// array; the values of `attributes` and of morph targets are ids too.

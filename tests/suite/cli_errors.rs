@@ -1,7 +1,8 @@
-//! The `kiln` binary on bad flags, on outputs that would replace the user's data, and on the
-//! hostile glTF files of `tests/data/hostile/`: each case runs in a fresh folder and must exit
-//! with code 2, print one line naming the flag or the file and what is wrong (no panic), and
-//! leave the folder as it was: no output, the user's files untouched.
+//! The `kiln` binary on bad flags, on outputs that would replace the user's data, on the
+//! hostile glTF files of `tests/data/hostile/` and on the fuzz findings of `tests/data/fuzz/`:
+//! each case runs in a fresh folder and must exit with code 2, print one line naming the flag
+//! or the file and what is wrong (no panic), and leave the folder as it was: no output, the
+//! user's files untouched.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -541,22 +542,44 @@ const HOSTILE: &[(&str, &str)] = &[
 /// [`HOSTILE`] fails the test, so every regression file is run.
 #[test]
 fn hostile_files_exit_2_with_one_line_and_write_nothing() {
-    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/hostile");
+    refuse_every_file("tests/data/hostile", HOSTILE);
+}
+
+/// Every file in `tests/data/fuzz/` (the fuzz targets' findings, minimised; see its README)
+/// with a fragment its one-line error must contain.
+const FUZZ_FINDINGS: &[(&str, &str)] = &[(
+    "glb-length-below-header.glb",
+    "its GLB header declares a length of 0 bytes",
+)];
+
+/// `kiln info` and `kiln bake` on every fuzz finding, as on the hostile files.
+#[test]
+fn fuzz_findings_exit_2_with_one_line_and_write_nothing() {
+    refuse_every_file("tests/data/fuzz", FUZZ_FINDINGS);
+}
+
+/// Runs `kiln info` and `kiln bake` on every file of `table` in `folder` (relative to the
+/// repository), each in a fresh folder, and fails unless each exits with code 2 and one line
+/// naming the file and its fragment, without a panic, and writes nothing. A `.gltf` or `.glb`
+/// in the folder without an entry in `table` fails it too.
+fn refuse_every_file(folder: &str, table: &[(&str, &str)]) {
+    let folder = Path::new(env!("CARGO_MANIFEST_DIR")).join(folder);
     let mut unlisted: Vec<String> = std::fs::read_dir(&folder)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .filter(|name| name.ends_with(".gltf") || name.ends_with(".glb"))
-        .filter(|name| HOSTILE.iter().all(|(file, _)| file != name))
+        .filter(|name| table.iter().all(|(file, _)| file != name))
         .collect();
     unlisted.sort();
-    assert!(unlisted.is_empty(), "not in HOSTILE: {unlisted:?}");
+    assert!(unlisted.is_empty(), "not in the table: {unlisted:?}");
+    let tag = folder.file_name().unwrap().to_string_lossy().into_owned();
     let mut failures = Vec::new();
     let mut runs = 0;
-    for (i, (file, fragment)) in HOSTILE.iter().enumerate() {
+    for (i, (file, fragment)) in table.iter().enumerate() {
         let scene = folder.join(file).to_string_lossy().into_owned();
         for command in ["info", "bake"] {
             runs += 1;
-            let dir = fresh_dir(&format!("hostile-{i}-{command}"));
+            let dir = fresh_dir(&format!("{tag}-{i}-{command}"));
             let args: Vec<String> = match command {
                 "info" => vec!["info".into(), scene.clone()],
                 _ => ["bake", &scene, "--out", "out", "--quality", "preview"]

@@ -34,10 +34,26 @@ pub enum Error {
 }
 
 impl Error {
+    /// The input `file` cannot be used, for `message`; its control characters (a newline in a
+    /// name or a version the file gives) are escaped, so that the error stays on one line.
     pub fn input(file: &Path, message: impl Into<String>) -> Error {
+        let message: String = message.into();
+        let message = if message.contains(char::is_control) {
+            let mut escaped = String::with_capacity(message.len() + 8);
+            for c in message.chars() {
+                if c.is_control() {
+                    escaped.extend(c.escape_default());
+                } else {
+                    escaped.push(c);
+                }
+            }
+            escaped
+        } else {
+            message
+        };
         Error::Input {
             file: file.to_path_buf(),
-            message: message.into(),
+            message,
         }
     }
 

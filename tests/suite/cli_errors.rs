@@ -547,10 +547,16 @@ fn hostile_files_exit_2_with_one_line_and_write_nothing() {
 
 /// Every file in `tests/data/fuzz/` (the fuzz targets' findings, minimised; see its README)
 /// with a fragment its one-line error must contain.
-const FUZZ_FINDINGS: &[(&str, &str)] = &[(
-    "glb-length-below-header.glb",
-    "its GLB header declares a length of 0 bytes",
-)];
+const FUZZ_FINDINGS: &[(&str, &str)] = &[
+    (
+        "glb-length-below-header.glb",
+        "its GLB header declares a length of 0 bytes",
+    ),
+    (
+        "version-with-newline.gltf",
+        r#"asset.version is "2.0\nsecond line""#,
+    ),
+];
 
 /// `kiln info` and `kiln bake` on every fuzz finding, as on the hostile files.
 #[test]

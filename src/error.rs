@@ -37,20 +37,7 @@ impl Error {
     /// The input `file` cannot be used, for `message`; its control characters (a newline in a
     /// name or a version the file gives) are escaped, so that the error stays on one line.
     pub fn input(file: &Path, message: impl Into<String>) -> Error {
-        let message: String = message.into();
-        let message = if message.contains(char::is_control) {
-            let mut escaped = String::with_capacity(message.len() + 8);
-            for c in message.chars() {
-                if c.is_control() {
-                    escaped.extend(c.escape_default());
-                } else {
-                    escaped.push(c);
-                }
-            }
-            escaped
-        } else {
-            message
-        };
+        let message = one_line(message.into());
         Error::Input {
             file: file.to_path_buf(),
             message,
@@ -110,3 +97,20 @@ impl Error {
 }
 
 pub type Result<T> = std::result::Result<T, Error>;
+
+/// `text` with its control characters escaped (`\n` for a newline): a message that holds
+/// strings from a file (names, versions, URIs) stays on one line.
+pub fn one_line(text: String) -> String {
+    if !text.contains(char::is_control) {
+        return text;
+    }
+    let mut escaped = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        if c.is_control() {
+            escaped.extend(c.escape_default());
+        } else {
+            escaped.push(c);
+        }
+    }
+    escaped
+}

@@ -292,7 +292,11 @@ impl Loader<'_> {
             bvh,
             has_cutouts,
             stats: self.stats,
-            warnings: self.warnings,
+            warnings: self
+                .warnings
+                .into_iter()
+                .map(crate::error::one_line)
+                .collect(),
         })
     }
 

@@ -123,7 +123,15 @@ impl Lightmap {
     /// One component as RGBA pixels (alpha 1 where covered, 0 elsewhere), dilated into the
     /// padding by `dilate_passes` so bilinear filtering never reads empty texels.
     pub fn rgba(&self, c: Component, dilate_passes: u32) -> Vec<[f32; 4]> {
-        let mut px: Vec<[f32; 4]> = (0..self.covered.len())
+        (0..self.pages)
+            .flat_map(|page| self.page_rgba(page, c, dilate_passes))
+            .collect()
+    }
+
+    /// [`Self::rgba`] of one page (pages never bleed into each other).
+    pub fn page_rgba(&self, page: u32, c: Component, dilate_passes: u32) -> Vec<[f32; 4]> {
+        let n = self.width as usize * self.height as usize;
+        let mut px: Vec<[f32; 4]> = (page as usize * n..(page as usize + 1) * n)
             .map(|i| {
                 let v = self.texel(i, c);
                 [v.r, v.g, v.b, if self.covered[i] { 1.0 } else { 0.0 }]

@@ -995,15 +995,18 @@ fn texels_per_patch(
 
 /// Every page of one component, page after page, as images.
 pub fn page_images(map: &Lightmap, c: Component, padding: u32) -> Vec<RgbaImage> {
-    let n = (map.width * map.height) as usize;
-    map.rgba(c, padding)
-        .chunks_exact(n)
-        .map(|pixels| RgbaImage {
-            width: map.width,
-            height: map.height,
-            pixels: pixels.to_vec(),
-        })
+    (0..map.pages)
+        .map(|page| page_image(map, page, c, padding))
         .collect()
+}
+
+/// One page of [`page_images`].
+fn page_image(map: &Lightmap, page: u32, c: Component, padding: u32) -> RgbaImage {
+    RgbaImage {
+        width: map.width,
+        height: map.height,
+        pixels: map.page_rgba(page, c, padding),
+    }
 }
 
 /// Files [`write_lightmaps`] writes per atlas page: three EXRs, the PNG preview, noise.exr.
@@ -1012,7 +1015,7 @@ const LIGHTMAP_FILES_PER_PAGE: u64 = 5;
 /// `DIR/<method>/{direct,indirect,total}.exr` (with `-<page>` for pages after the first), the
 /// tone-mapped `total.png` preview, and `noise.exr`: each texel's relative noise in total
 /// light, |A − B|/(A + B) of its two half-bakes, in every channel. The files are written in
-/// parallel, one component's pages at a time; `written` counts them.
+/// parallel; `written` counts them.
 fn write_lightmaps(
     dir: &OutputDir,
     method: &str,
@@ -1022,38 +1025,29 @@ fn write_lightmaps(
 ) -> Result<()> {
     let folder = dir.join(method);
     std::fs::create_dir_all(&folder).map_err(|e| Error::io(&folder, e))?;
-    let suffix = |page: usize| {
+    let suffix = |page: u32| {
         if page == 0 {
             String::new()
         } else {
             format!("-{page}")
         }
     };
-    for c in Component::ALL {
-        page_images(map, c, padding)
-            .par_iter()
-            .enumerate()
-            .try_for_each(|(page, img)| {
-                let path = folder.join(format!("{}{}.exr", c.name(), suffix(page)));
-                output::write_exr(&path, img).map_err(|e| Error::output(&path, e))?;
-                written(1);
-                if c == Component::Total {
-                    let png = folder.join(format!("total{}.png", suffix(page)));
-                    output::write_png_preview(&png, img, output::auto_exposure(img))
-                        .map_err(|e| Error::output(&png, e))?;
-                    written(1);
-                }
-                Ok::<(), Error>(())
-            })?;
-    }
-    let n = (map.width * map.height) as usize;
-    (0..map.pages as usize)
-        .into_par_iter()
-        .try_for_each(|page| {
+    // One job per file (and page), so that a large first page and a small last one keep both
+    // cores busy; each job holds only its own page's image.
+    let jobs: Vec<(Option<Component>, u32)> = Component::ALL
+        .into_iter()
+        .map(Some)
+        .chain([None])
+        .flat_map(|c| (0..map.pages).map(move |page| (c, page)))
+        .collect();
+    jobs.par_iter().try_for_each(|&(c, page)| {
+        let Some(c) = c else {
+            let n = (map.width * map.height) as usize;
+            let page_texels = page as usize * n..(page as usize + 1) * n;
             let noise = RgbaImage {
                 width: map.width,
                 height: map.height,
-                pixels: (page * n..(page + 1) * n)
+                pixels: page_texels
                     .map(|i| {
                         let v = map.noise[i];
                         [v, v, v, if map.covered[i] { 1.0 } else { 0.0 }]
@@ -1063,6 +1057,18 @@ fn write_lightmaps(
             let path = folder.join(format!("noise{}.exr", suffix(page)));
             output::write_exr(&path, &noise).map_err(|e| Error::output(&path, e))?;
             written(1);
-            Ok(())
-        })
+            return Ok(());
+        };
+        let img = page_image(map, page, c, padding);
+        let path = folder.join(format!("{}{}.exr", c.name(), suffix(page)));
+        output::write_exr(&path, &img).map_err(|e| Error::output(&path, e))?;
+        written(1);
+        if c == Component::Total {
+            let png = folder.join(format!("total{}.png", suffix(page)));
+            output::write_png_preview(&png, &img, output::auto_exposure(&img))
+                .map_err(|e| Error::output(&png, e))?;
+            written(1);
+        }
+        Ok::<(), Error>(())
+    })
 }

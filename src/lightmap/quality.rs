@@ -262,16 +262,21 @@ fn seams(map: &Lightmap, triangles: &[Option<SeamTriangle>], padding: u32) -> Se
             }
         }
     }
-    let uvs: Vec<Option<TriangleUv>> = triangles.iter().map(|t| t.map(|t| t.uv)).collect();
-    let lookup = LightmapLookup::new(
-        map.width,
-        map.height,
-        map.rgba(super::bake::Component::Total, padding),
-        uvs,
-    );
     let normal = |t: &SeamTriangle| {
         let [a, b, c] = t.corners;
         (b - a).cross(c - a).normalize_or_zero()
+    };
+    // The lookups are built only once a seam is found: a map without seams (every chart one
+    // flat face) skips the whole atlas's dilated copy.
+    let lookup = std::cell::OnceCell::new();
+    let build_lookup = || {
+        let uvs: Vec<Option<TriangleUv>> = triangles.iter().map(|t| t.map(|t| t.uv)).collect();
+        LightmapLookup::new(
+            map.width,
+            map.height,
+            map.rgba(super::bake::Component::Total, padding),
+            uvs,
+        )
     };
     for sharing in by_edge.values() {
         let [TriangleEdge {
@@ -304,6 +309,7 @@ fn seams(map: &Lightmap, triangles: &[Option<SeamTriangle>], padding: u32) -> Se
         if a.uv.page == b.uv.page && !apart(ua0, ub0) && !apart(ua1, ub1) {
             continue;
         }
+        let lookup = lookup.get_or_init(build_lookup);
         let length = (pa1 - pa0).length() as f64;
         let mut diff = 0.0;
         for k in 0..SEAM_POINTS {

@@ -572,8 +572,9 @@ pub fn bake_estimate(opts: &BakeOptions, sizes: &BakeSizes) -> MemoryEstimate {
                 .part("light map", lightmap, TEXELS),
         );
     }
-    // Output: every method's map, one component's RGBA pages and their copies, and a page
-    // per thread being encoded; then the .glb: the total map's pages, the light-mapped
+    // Output: every method's map, and per thread the one page image its file job holds with
+    // the encoder's copy of it (measured on the city); then the .glb: the total map's pages,
+    // the light-mapped
     // primitives (the charts again) and the file's buffer as it grows and is assembled
     // (about three copies of its data, measured on the city).
     let rgba = std::mem::size_of::<[f32; 4]>() as u64;
@@ -582,7 +583,7 @@ pub fn bake_estimate(opts: &BakeOptions, sizes: &BakeSizes) -> MemoryEstimate {
             .part("light maps", methods * lightmap, TEXELS)
             .part(
                 "images",
-                2 * s.atlas_texels * rgba + s.pages.min(s.threads) * s.page_texels * rgba,
+                2 * (4 * s.pages).min(s.threads) * s.page_texels * rgba,
                 TEXELS,
             ),
     );

@@ -695,7 +695,7 @@ fn photon_lightmap(
         return Ok(None);
     };
     let non_finite_texels = drop_non_finite(&mut map, "photon", progress);
-    let map_quality = map_quality(inputs, &map);
+    let map_quality = map_quality(inputs, &map, progress);
     progress.note(&quality_line("photon", &map_quality));
     let report = PhotonReport {
         map_quality,
@@ -865,8 +865,10 @@ fn drop_non_finite(map: &mut Lightmap, method: &str, progress: &Progress) -> usi
     dropped
 }
 
-/// The map-quality figures of a baked light map ([`crate::lightmap::quality`]).
-fn map_quality(inputs: &BakeInputs, map: &Lightmap) -> MapQuality {
+/// The map-quality figures of a baked light map ([`crate::lightmap::quality`]), as the stage
+/// "map quality".
+fn map_quality(inputs: &BakeInputs, map: &Lightmap, progress: &mut Progress) -> MapQuality {
+    let stage = progress.stage("map quality", 0);
     let triangles: Vec<Option<SeamTriangle>> = inputs
         .triangle_uvs
         .iter()
@@ -879,12 +881,14 @@ fn map_quality(inputs: &BakeInputs, map: &Lightmap) -> MapQuality {
             })
         })
         .collect();
-    crate::lightmap::quality::measure(
+    let quality = crate::lightmap::quality::measure(
         map,
         &triangles,
         inputs.atlas_settings.padding,
         inputs.layout.leak_candidates,
-    )
+    );
+    progress.finish(stage);
+    quality
 }
 
 /// The map-quality figures as one terminal line.
@@ -953,7 +957,7 @@ fn radiosity_lightmap(
         solve: solution.stats,
         outside_model,
         non_finite_texels,
-        map_quality: map_quality(inputs, &map),
+        map_quality: map_quality(inputs, &map, progress),
         bake: bake_stats,
     };
     let map = MethodMap {

@@ -232,9 +232,19 @@ pub fn finish_shard(checkpoint: &TileStore, dir: &Path, manifest: &ShardManifest
     fs::write(&file, text).map_err(|e| Error::io(&file, e))
 }
 
+/// The shards of one bake, as `kiln merge` reads them.
+pub struct Shards {
+    /// The options the shards were baked with.
+    pub options: BakeOptions,
+    /// Their [`bake_key`].
+    pub key: u64,
+    /// Their tiles.
+    pub stores: Vec<TileStore>,
+}
+
 /// The shards of one bake, read and checked for `kiln merge`: every share from 0 to N − 1
-/// once, all of one key and of this kiln. Returns the bake's options and the shards' stores.
-pub fn read_shards(dirs: &[PathBuf]) -> Result<(BakeOptions, u64, Vec<TileStore>)> {
+/// once, all of one key and of this kiln.
+pub fn read_shards(dirs: &[PathBuf]) -> Result<Shards> {
     let mut manifests: Vec<(PathBuf, ShardManifest)> = Vec::new();
     for dir in dirs {
         let file = dir.join(SHARD_FILE);
@@ -303,7 +313,11 @@ pub fn read_shards(dirs: &[PathBuf]) -> Result<(BakeOptions, u64, Vec<TileStore>
             key,
         })
         .collect();
-    Ok((first.options.clone(), key, stores))
+    Ok(Shards {
+        options: first.options.clone(),
+        key,
+        stores,
+    })
 }
 
 /// The key of a bake's tiles: kiln's version and every setting that changes a texel

@@ -40,7 +40,7 @@ use crate::photon::{trace_photons, PhotonMaps, PhotonSettings};
 use crate::probe::{ProbeFile, ProbeSettings};
 use crate::radiosity::{FormFactorMethod, RadiositySettings, Solver};
 use crate::scene::{DirectSampling, Scene};
-use checkpoint::{TileStore, Tiles};
+use checkpoint::{Shards, Tiles};
 use compare::ConvergencePoint;
 use rayon::prelude::*;
 use report::uv_digest;
@@ -316,23 +316,19 @@ pub fn run_merge(
     force: bool,
     progress: &mut Progress,
 ) -> Result<Baked> {
-    let (options, key, stores) = checkpoint::read_shards(shards)?;
+    let shards = checkpoint::read_shards(shards)?;
     let opts = BakeOptions {
         out,
         force,
         shard: None,
         resume: false,
-        ..options
+        ..shards.options.clone()
     };
-    bake_with(&opts, Some((key, stores)), progress)
+    bake_with(&opts, Some(shards), progress)
 }
 
 /// A bake, or with `shards` (their key and stores) a merge.
-fn bake_with(
-    opts: &BakeOptions,
-    shards: Option<(u64, Vec<TileStore>)>,
-    progress: &mut Progress,
-) -> Result<Baked> {
+fn bake_with(opts: &BakeOptions, shards: Option<Shards>, progress: &mut Progress) -> Result<Baked> {
     opts.validate()?;
     if shards.is_none() {
         checkpoint::check_checkpoint(opts)?;
@@ -356,7 +352,7 @@ fn bake_into(
     opts: &BakeOptions,
     scene: &Scene,
     sizes: &memory::BakeSizes,
-    shards: Option<(u64, Vec<TileStore>)>,
+    shards: Option<Shards>,
     progress: &mut Progress,
 ) -> Result<Outcome> {
     let quality = opts.quality.settings();
@@ -464,12 +460,12 @@ fn bake_into(
 fn tile_sources(
     inputs: &BakeInputs,
     dir: &OutputDir,
-    shards: Option<(u64, Vec<TileStore>)>,
+    shards: Option<Shards>,
     progress: &Progress,
 ) -> Result<Tiles> {
     let key = checkpoint::bake_key(inputs);
-    if let Some((shard_key, stores)) = shards {
-        if shard_key != key {
+    if let Some(shards) = shards {
+        if shards.key != key {
             return Err(Error::setting(
                 "merge",
                 "the shards were baked from another scene or atlas than the scene's file \
@@ -477,7 +473,7 @@ fn tile_sources(
             ));
         }
         return Ok(Tiles {
-            from: stores,
+            from: shards.stores,
             to: None,
         });
     }

@@ -208,7 +208,7 @@ const HALVES: usize = 2;
 
 /// Most tiles baked together: a band's cache also places records in [`cache::halo_rows`] rows
 /// on either side, so longer bands waste less; shorter ones lose less to an interrupt.
-const BAND_TILES: u32 = 16;
+const BAND_TILES: u32 = 32;
 
 /// Working bytes of [`bake_tiles`] per covered texel: its finished half-bakes (kept for every
 /// tile until the map is assembled) and, in the band being baked, its atlas index, both
@@ -312,42 +312,43 @@ fn bake_band(
             sum
         })
         .collect();
-    let mut placed = vec![0u32; texels.len()];
-    let smooth: [Vec<Rgb>; HALVES] = std::array::from_fn(|half| {
-        if !cached {
-            return per_texel.iter().map(|t| t[half][2]).collect();
-        }
-        // The cache's region: the band and its halo, on this page.
+    // The cache's region: the band and its halo, on this page.
+    let region = cached.then(|| {
         let page = grid.tile(band.start).page as usize;
         let (w, h) = (grid.width as usize, grid.height as usize);
         let halo = cache::halo_rows(settings) as usize * w;
         let page_texels = page * w * h..(page + 1) * w * h;
-        let region_atlas = atlas.start.saturating_sub(halo).max(page_texels.start)
+        let atlas = atlas.start.saturating_sub(halo).max(page_texels.start)
             ..(atlas.end + halo).min(page_texels.end);
-        let region = Region {
-            texels: covered(region_atlas.clone()),
-            atlas: region_atlas,
-        };
-        let no_progress = |_| {};
-        let progress: &(dyn Fn(u64) + Sync) = if half + 1 == HALVES {
-            progress
-        } else {
-            &no_progress
-        };
-        let (smooth, records) = cache::smooth_indirect(
-            layout,
-            estimator,
-            settings,
-            half as u64,
-            &region,
-            &texels,
-            progress,
-        );
-        for (p, r) in placed.iter_mut().zip(records) {
-            *p += u32::from(r);
+        Region {
+            texels: covered(atlas.clone()),
+            atlas,
         }
-        smooth
     });
+    // Each half-bake's smooth light, and whether each texel holds one of its records.
+    let smooth_half = |half: usize, progress: &(dyn Fn(u64) + Sync)| -> (Vec<Rgb>, Vec<bool>) {
+        match &region {
+            None => (per_texel.iter().map(|t| t[half][2]).collect(), Vec::new()),
+            Some(region) => cache::smooth_indirect(
+                layout,
+                estimator,
+                settings,
+                half as u64,
+                region,
+                &texels,
+                progress,
+            ),
+        }
+    };
+    // The two half-bakes' caches are independent: built side by side, so that neither
+    // waits at the other's level barriers. Progress counts the second.
+    let ((smooth_a, placed_a), (smooth_b, placed_b)) =
+        rayon::join(|| smooth_half(0, &|_| {}), || smooth_half(1, progress));
+    let smooth: [Vec<Rgb>; HALVES] = [smooth_a, smooth_b];
+    let placed = |j: usize| {
+        let at = |p: &[bool]| u32::from(p.get(j).copied().unwrap_or(false));
+        at(&placed_a) + at(&placed_b)
+    };
 
     let mut tiles: Vec<TileBake> = band
         .clone()
@@ -364,7 +365,7 @@ fn bake_band(
             direct: std::array::from_fn(|h| per_texel[j][h][0]),
             indirect: std::array::from_fn(|h| per_texel[j][h][1] + smooth[h][j]),
         });
-        tile.cache_records += placed[j];
+        tile.cache_records += placed(j);
     }
     tiles
 }

@@ -4,8 +4,8 @@
 
 use crate::lightmap::lookup::TriangleUv;
 use crate::lightmap::{
-    build_atlas, rasterize, Atlas, AtlasMeshInput, AtlasSettings, InstanceGeometry, RayProbe,
-    TexelLayout,
+    build_atlas, rasterize, Atlas, AtlasError, AtlasMeshInput, AtlasSettings, InstanceGeometry,
+    RayProbe, TexelLayout,
 };
 use crate::output::LightmappedPrimitive;
 use crate::scene::Scene;
@@ -91,8 +91,23 @@ pub fn unwrap(scene: &Scene, settings: &AtlasSettings) -> crate::error::Result<S
             instance_scales: &scales[m],
         })
         .collect();
-    let atlas = build_atlas(&inputs, settings)
-        .map_err(|e| crate::error::Error::input(&scene.source, format!("light-map atlas: {e}")))?;
+    let atlas = build_atlas(&inputs, settings).map_err(|e| match e {
+        // Said in the flags the user can change, not the unwrapper's own settings.
+        AtlasError::Unwrap(uvunwrap::Error::ChartTooLarge {
+            width,
+            height,
+            page_size,
+        }) => crate::error::Error::setting(
+            "--texels-per-unit",
+            format!(
+                "{} gives a chart of {width}×{height} texels, which does not fit a \
+                 {page_size}×{page_size} atlas page: lower --texels-per-unit or raise \
+                 --max-atlas",
+                settings.texels_per_unit
+            ),
+        ),
+        e => crate::error::Error::input(&scene.source, format!("light-map atlas: {e}")),
+    })?;
     Ok(SceneAtlas {
         atlas,
         instances_of_mesh: prims

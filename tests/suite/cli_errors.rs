@@ -212,6 +212,12 @@ fn cases() -> Vec<Case> {
             flag: "--lightmaps",
             setup: empty_folder,
         },
+        // A chart larger than an atlas page is said in the flags that change it (found after
+        // the load stage, whose line --quiet leaves out).
+        case(
+            bake("--quiet --texels-per-unit 1000 --max-atlas 512"),
+            "--max-atlas",
+        ),
         // Shards and checkpoints.
         case(bake("--shard 3/3"), "--shard"),
         case(bake("--shard 1/0"), "--shard"),

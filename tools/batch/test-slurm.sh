@@ -3,7 +3,7 @@
 # MUNGE from Debian's packages if they are missing, starts munged, slurmctld and slurmd on
 # this host (directly, no systemd), and bakes the Cornell box through slurm-submit.sh twice:
 #   preview  --quality preview in N shards;
-#   requeue  --quality preview --texels-per-unit 1000 in 2 shards, task 0 requeued (scontrol
+#   requeue  --quality preview --texels-per-unit 550 --max-atlas 512 in 2 shards, task 0 requeued (scontrol
 #            requeue) once it has checkpointed tiles: its second run must resume them.
 # Each merged bake is compared, file by file with cmp, with one `kiln bake` of the same flags.
 # Prints PASS or FAIL on its last line and exits 0 or 1. Not run in CI: it needs root, starts
@@ -246,12 +246,13 @@ single preview "${flags[@]}"
 submit preview "$n" "${flags[@]}"
 finish preview
 
-# 2. A requeued task resumes its checkpoint. kiln checkpoints a band of up to 8 tiles at a
-# time, so the Cornell box is baked finer (--texels-per-unit 1000: 14 tiles a shard, about
-# 20 s on one thread) in 2 shards; as soon as task 0 has checkpointed its first band, it is
+# 2. A requeued task resumes its checkpoint. kiln checkpoints a band of up to 32 tiles of one
+# page at a time, so the Cornell box is baked finer and on small pages (--texels-per-unit 550
+# --max-atlas 512: a band per 512-row page, about 20 tiles and 3 bands a shard, a few seconds
+# on one thread) in 2 shards; as soon as task 0 has checkpointed its first band, it is
 # requeued (Slurm stops it with SIGTERM and runs it again). Its second run must say it resumed
 # those tiles, and the merge must still give the single bake's bits.
-requeue_flags=(--quality preview --texels-per-unit 1000)
+requeue_flags=(--quality preview --texels-per-unit 550 --max-atlas 512)
 if [[ ${KILN_TEST_REQUEUE:-1} == 1 ]]; then
   single requeue "${requeue_flags[@]}"
   submit requeue 2 "${requeue_flags[@]}"

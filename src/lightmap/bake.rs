@@ -212,13 +212,13 @@ const BAND_TILES: u32 = 32;
 
 /// Working bytes of [`bake_tiles`] per covered texel: its finished half-bakes (kept for every
 /// tile until the map is assembled) and, in the band being baked, its atlas index, both
-/// halves' sums and smooth light, its record count and a share of the cache records (about
+/// halves' sums and smooth light, whether each half placed a record there, and a share of the
+/// cache records (about
 /// one per 16 covered texels and half-bake, measured on the shipped scenes).
 pub const BAKE_BYTES_PER_COVERED: usize = std::mem::size_of::<HalfBakes>()
     + std::mem::size_of::<usize>()
     + std::mem::size_of::<[[Rgb; 3]; HALVES]>()
-    + HALVES * std::mem::size_of::<Rgb>()
-    + std::mem::size_of::<u32>()
+    + HALVES * (std::mem::size_of::<Rgb>() + std::mem::size_of::<bool>())
     + cache::RECORD_BYTES / 16;
 
 /// Working bytes of [`bake_tiles`] per atlas texel: the covered flag and the cache's record

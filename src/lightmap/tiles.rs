@@ -67,13 +67,16 @@ impl TileGrid {
         row(t.rows.start)..row(t.rows.end)
     }
 
+    /// How many of `tile`'s texels are covered.
+    pub fn covered(&self, layout: &TexelLayout, tile: u32) -> u64 {
+        self.texels(tile).filter(|&i| layout.is_covered(i)).count() as u64
+    }
+
     /// Shard `index` of `count`: a contiguous run of tiles holding about `1/count` of the
     /// covered texels (tiles are dealt by their covered texels, not their number, so that no
     /// shard gets all the empty atlas).
     pub fn shard(&self, layout: &TexelLayout, shard: Shard) -> Range<u32> {
-        let covered: Vec<u64> = (0..self.count())
-            .map(|t| self.texels(t).filter(|&i| layout.is_covered(i)).count() as u64)
-            .collect();
+        let covered: Vec<u64> = (0..self.count()).map(|t| self.covered(layout, t)).collect();
         let total: u64 = covered.iter().sum();
         // Tile t belongs to the shard whose share holds the covered texels before it.
         let owner = |before: u64| -> u32 {

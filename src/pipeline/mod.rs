@@ -539,8 +539,8 @@ fn bake_method(
         Some(shard) => grid.shard(layout, shard),
         None => 0..grid.count(),
     };
-    let covered = |t: u32| grid.texels(t).filter(|&i| layout.is_covered(i)).count() as u64;
-    let stage = progress.stage(stage, share.clone().map(covered).sum());
+    let texels = share.clone().map(|t| grid.covered(layout, t)).sum();
+    let stage = progress.stage(stage, texels);
     let counter = stage.counter();
     let mut tiles = Vec::new();
     let mut todo = Vec::new();

@@ -96,7 +96,7 @@ fn bench(c: &mut Criterion) {
     group.finish();
 
     let mut maps = maps;
-    maps.precompute_irradiance(4, &|_| {});
+    maps.precompute_irradiance(&scene, 4, &|_| {});
     let rays = 64u32;
     let mut group = c.benchmark_group("final_gather");
     group.throughput(Throughput::Elements(1000 * rays as u64));

@@ -104,8 +104,11 @@ impl PrecomputedIrradiance {
         + std::mem::size_of::<u32>();
 
     /// Estimates the total irradiance (all paths) at every `every`-th photon of `global`, in
-    /// parallel; `progress` gets the fraction done (0 to 1) as chunks of sites finish.
+    /// parallel, corrected near concave edges of `scene` by [`surface_coverage`] where the
+    /// estimate met photons of another surface; `progress` gets the fraction done (0 to 1) as
+    /// chunks of sites finish.
     pub fn compute(
+        scene: &Scene,
         global: &PhotonMap,
         every: usize,
         settings: &EstimateSettings,
@@ -116,18 +119,34 @@ impl PrecomputedIrradiance {
         let done = AtomicUsize::new(0);
         let points: Vec<PrecomputedPoint> = sites
             .par_chunks(CHUNK)
-            .flat_map_iter(|chunk| {
+            .enumerate()
+            .flat_map_iter(|(c, chunk)| {
                 let finished = done.fetch_add(chunk.len(), Ordering::Relaxed) + chunk.len();
                 progress(finished as f32 / sites.len() as f32);
-                chunk.iter()
+                chunk
+                    .iter()
+                    .enumerate()
+                    .map(move |(i, ph)| (c * CHUNK + i, ph))
             })
-            .map(|ph| {
-                let [all, indirect] = global.irradiances(
+            .map(|(i, ph)| {
+                let estimate = global.estimate(
                     ph.position(),
                     ph.normal(),
                     [PhotonPaths::All, PhotonPaths::Indirect],
                     settings,
                 );
+                let coverage = match estimate.other_surfaces {
+                    0 => 1.0,
+                    _ => surface_coverage(
+                        scene,
+                        ph.position(),
+                        ph.normal(),
+                        estimate.radius,
+                        settings,
+                        i,
+                    ),
+                };
+                let [all, indirect] = estimate.irradiance.map(|e| e / coverage);
                 PrecomputedPoint {
                     normal: OctUnit::pack(ph.normal()),
                     all: PackedRgb::pack(all),
@@ -207,6 +226,52 @@ impl PrecomputedIrradiance {
     }
 }
 
+/// Tangent directions probed per estimate by [`surface_coverage`].
+const COVERAGE_RAYS: usize = 16;
+
+/// The fraction of a density estimate's kernel weight (radius `radius` m, at `p` on a surface
+/// of normal `n`) that lies on the surface.
+///
+/// The estimate skips photons whose normal is off the query's, so where another surface cuts
+/// its disc (a wall standing on the floor) the disc's area beyond the cut holds no photon it
+/// counts, and the irradiance reads low: by half on a concave edge, by three quarters in a
+/// corner. [`COVERAGE_RAYS`] rays in the tangent plane, just above the surface, find how far
+/// the surface reaches in each direction (the distance to a surface facing elsewhere; a hit on
+/// one within the estimate's normal cosine continues the surface), and the kernel's weight is
+/// integrated over that star-shaped region (`Kernel::disc_fraction` per direction). The
+/// directions are rotated by a golden-ratio step per `site`, so the quadrature's error
+/// averages out over neighbouring estimates. At least a quarter (a corner's share) is kept,
+/// so a stray hit cannot blow an estimate up.
+///
+/// A free edge (a table's rim) or a convex edge is not found: the rays leave the surface into
+/// the air. Only concave edges, where light meets another surface, are corrected.
+fn surface_coverage(
+    scene: &Scene,
+    p: Vec3,
+    n: Vec3,
+    radius: f32,
+    settings: &EstimateSettings,
+    site: usize,
+) -> f32 {
+    if radius <= 0.0 {
+        return 1.0;
+    }
+    let frame = Frame::from_normal(n);
+    let origin = p + n * (1e-3 * radius);
+    let rotation = (site as f32 * 0.618_034).fract();
+    let mut sum = 0.0;
+    for j in 0..COVERAGE_RAYS {
+        let theta = 2.0 * PI * (j as f32 + rotation) / COVERAGE_RAYS as f32;
+        let dir = frame.to_world(Vec3::new(theta.cos(), theta.sin(), 0.0));
+        let t = match scene.intersect(&Ray::new(origin, dir), radius) {
+            Some(hit) if hit.geometric_normal.dot(n) < settings.min_normal_cos => hit.t,
+            _ => radius,
+        };
+        sum += settings.kernel.disc_fraction(t / radius);
+    }
+    (sum / COVERAGE_RAYS as f32).max(0.25)
+}
+
 /// A final-gather estimate.
 #[derive(Clone, Copy, Debug)]
 pub struct Gathered {
@@ -221,8 +286,14 @@ impl PhotonMaps {
     /// Precomputes the irradiance at every `every`-th global photon (Christensen uses every
     /// 4th) with the global estimate settings, for [`PhotonMaps::gather_indirect`];
     /// `progress` gets the fraction done.
-    pub fn precompute_irradiance(&mut self, every: usize, progress: &(dyn Fn(f32) + Sync)) {
+    pub fn precompute_irradiance(
+        &mut self,
+        scene: &Scene,
+        every: usize,
+        progress: &(dyn Fn(f32) + Sync),
+    ) {
         self.irradiance = Some(PrecomputedIrradiance::compute(
+            scene,
             &self.global,
             every,
             &self.global_estimate,

@@ -38,6 +38,16 @@ impl Kernel {
         }
     }
 
+    /// The fraction of ∫ w dA over the disc of radius r that lies within radius x·r
+    /// (0 ≤ x ≤ 1) of its centre.
+    pub fn disc_fraction(self, x: f32) -> f32 {
+        let x2 = x * x;
+        match self {
+            Kernel::Epanechnikov => 2.0 * x2 - x2 * x2,
+            Kernel::Cone => 3.0 * x2 - 2.0 * x2 * x,
+        }
+    }
+
     /// E[w²]/E[w]² for photons uniform in the disc: the factor c in the relative variance
     /// c/(q(k − 2)) of a k-NN estimate from Poisson-distributed photons of which a fraction q
     /// pass the filters. Tests derive their tolerances from it.
@@ -104,6 +114,18 @@ impl EstimateSettings {
             min_normal_cos: 0.9,
         }
     }
+}
+
+/// A kernel density estimate of irradiance for `N` path sets.
+#[derive(Clone, Copy, Debug)]
+pub struct DensityEstimate<const N: usize> {
+    /// Irradiance in W/m², per path set, over the whole disc of the estimate.
+    pub irradiance: [Rgb; N],
+    /// The disc's radius in metres (0 when no photon was found).
+    pub radius: f32,
+    /// Photons within the disc that lie on another surface (their normal is off the
+    /// query's), and were skipped: where there are none, no other surface cuts the disc.
+    pub other_surfaces: u32,
 }
 
 /// A photon found by a radius search: its squared distance (m²) and index.
@@ -214,12 +236,28 @@ impl PhotonMap {
         paths: [PhotonPaths; N],
         settings: &EstimateSettings,
     ) -> [Rgb; N] {
+        self.estimate(p, n, paths, settings).irradiance
+    }
+
+    /// [`PhotonMap::irradiances`] with the radius of the estimate.
+    pub fn estimate<const N: usize>(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        paths: [PhotonPaths; N],
+        settings: &EstimateSettings,
+    ) -> DensityEstimate<N> {
         let mut sums = [Rgb::BLACK; N];
+        let none = DensityEstimate {
+            irradiance: sums,
+            radius: 0.0,
+            other_surfaces: 0,
+        };
         let Some(tree) = &self.tree else {
-            return sums;
+            return none;
         };
         let Some(k) = NonZeroUsize::new(settings.k) else {
-            return sums;
+            return none;
         };
         let max_r2 = settings.max_radius * settings.max_radius;
         // The k nearest within the max radius, by radius searches that collect every photon
@@ -255,11 +293,16 @@ impl PhotonMap {
             max_r2
         };
         if r2.is_nan() || r2 <= 0.0 {
-            return sums;
+            return none;
         }
+        let mut other_surfaces = 0;
         for f in &found {
             let photon = &self.photons[f.item as usize];
-            if photon.normal().dot(n) < settings.min_normal_cos || photon.incident().dot(n) <= 0.0 {
+            if photon.normal().dot(n) < settings.min_normal_cos {
+                other_surfaces += 1;
+                continue;
+            }
+            if photon.incident().dot(n) <= 0.0 {
                 continue;
             }
             let flux = photon.flux() * settings.kernel.weight(f.distance, r2);
@@ -269,6 +312,10 @@ impl PhotonMap {
                 }
             }
         }
-        sums.map(|sum| sum / (settings.kernel.normalisation() * PI * r2))
+        DensityEstimate {
+            irradiance: sums.map(|sum| sum / (settings.kernel.normalisation() * PI * r2)),
+            radius: r2.sqrt(),
+            other_surfaces,
+        }
     }
 }

@@ -431,7 +431,7 @@ pub fn photon_convergence(
                     },
                     &|_| {},
                 );
-                maps.precompute_irradiance(4, &|_| {});
+                maps.precompute_irradiance(scene, 4, &|_| {});
                 traced = maps;
                 &traced
             };

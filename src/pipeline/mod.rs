@@ -673,7 +673,7 @@ fn photon_lightmap(
     progress.finish(stage);
     if opts.indirect == PhotonIndirect::Gather {
         let stage = progress.stage("irradiance", 1000);
-        maps.precompute_irradiance(4, &stage.fraction());
+        maps.precompute_irradiance(scene, 4, &stage.fraction());
         progress.finish(stage);
     }
     // Each of the bake's two half-bakes gathers half the rays; direct light is cheap and

@@ -199,7 +199,7 @@ pub fn run_render(opts: &RenderOptions, progress: &mut Progress) -> Result<Vec<P
                 &counter,
             );
             drop(counter);
-            maps.precompute_irradiance(4, &|_| {});
+            maps.precompute_irradiance(&scene, 4, &|_| {});
             progress.finish(stage);
             gathered = GatheredIndirect {
                 scene: &scene,

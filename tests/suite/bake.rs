@@ -206,14 +206,12 @@ fn check_furnace(label: &str, texels: &[FurnaceTexel], bounds: [f64; 3]) {
 ///
 /// Direct light is the analytic sum over the emitters with a visibility ratio that is exactly
 /// 1 here, so it is exact to rounding wherever a sample sees the whole hemisphere; 1 % bounds
-/// it (the specification's bound). Total light must be within 1 % off the junctions, which
-/// holds the indirect part (final gathering through the irradiance cache) to 2 %. Measured at
-/// 2 M photons: worst total error 0.64 % off the junctions, 1.10 % on them. On the junctions
-/// (a sample within 5 cm of another face) the bound is 1.5 % for total light: the few texels
-/// in a corner of the cube are biased low by about 1 %, because their gather rays land
-/// mostly next to the adjacent faces' edges, where the k-NN photon density estimate behind the
-/// precomputed irradiance reaches over the edge (its disc counts area with no photons). That is
-/// a bias, not noise: fewer photons widen it (at 400 k the worst is 1.3 % off the junctions).
+/// it (the specification's bound). Total light must be within 1 % everywhere, the junctions
+/// (a sample within 5 cm of another face) included, which holds the indirect part (final
+/// gathering through the irradiance cache) to 2 % off the junctions and 3 % on them. Measured
+/// at 2 M photons: worst total error 0.57 % off the junctions and 0.97 % on them (mean
+/// +0.04 % and +0.00 %). The junctions were 1.10 % (mean −0.16 %) before the precomputed
+/// irradiance near concave edges counted only the part of its disc on its own face.
 #[test]
 fn furnace_box() {
     let texels = furnace_texels();
@@ -221,7 +219,7 @@ fn furnace_box() {
     let (junction, inner): (Vec<FurnaceTexel>, Vec<FurnaceTexel>) =
         texels.into_iter().partition(|t| t.junction);
     check_furnace("texels off the junctions", &inner, [0.01, 0.02, 0.01]);
-    check_furnace("junction texels", &junction, [0.01, 0.03, 0.015]);
+    check_furnace("junction texels", &junction, [0.01, 0.03, 0.01]);
 }
 
 /// A directional light straight down through a closed 0.1 m glass slab (ior 1.5) onto a

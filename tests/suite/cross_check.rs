@@ -65,21 +65,25 @@ fn photon_and_radiosity_agree_per_wall() {
     // k-NN estimate's blur): e(N)² = F² + A/N. Measured over seeds 1–6 of this bake (6 250 to
     // 200 000 photons), mean ± standard deviation:
     //
-    //                e(1/32)          e(all)            e(all)/e(1/32)   F      A/N(1/32)
-    //   gather_rms   0.130 ± 0.011    0.0689 ± 0.0025   0.533 ± 0.033    0.066  0.0126
-    //   density_rms  0.397 ± 0.023    0.252 ± 0.015     0.635 ± 0.033    0.246  0.098
+    //                e(1/32)          e(all)            e(all)/e(1/32)
+    //   gather_rms   0.0966 ± 0.0071  0.0650 ± 0.0028   0.675 ± 0.040
+    //   density_rms  0.397 ± 0.023    0.252 ± 0.015     0.635 ± 0.033
     //
-    // The fit of the mean squares predicts ratios 0.530 and 0.635 (variance alone, with no
-    // floor, would give 1/√32 = 0.18). Bounds at 4σ of the replicates: the ratio and the error
-    // at the full count, which bounds the floor. A bias of the photon estimates shows only
-    // through the floor: a 3 % one downwards raises the gather's e(all) to 0.087, but one
-    // upwards lowers it (to 0.069: the photon estimates read low against radiosity here),
-    // which a distance from the reference cannot tell from convergence.
+    // The gather's error at 1/32 of the photons was 0.130 ± 0.011 (ratio 0.533) before the
+    // precomputed irradiance near concave edges was corrected for the part of its disc beyond
+    // the edge: most of that error was the edges' bias, which grows with the estimate's
+    // radius, so few photons gained most. Variance alone, with no floor, would give a ratio of
+    // 1/√32 = 0.18. Bounds at 4σ of the replicates: the ratio and the error at the full count,
+    // which bounds the floor. A bias of the photon estimates shows only through the floor: a
+    // 3 % one downwards raises the gather's e(all) to about 0.087; one upwards is hidden where
+    // the photon estimates read low against radiosity, which a distance from the reference
+    // cannot tell from convergence.
     let points = summary["photon_convergence"].as_array().unwrap();
     let error = |i: usize, key: &str| points[i][key].as_f64().unwrap();
     let last = points.len() - 1;
     assert_eq!(error(0, "photons") * 32.0, error(last, "photons"));
-    for (key, max_ratio, max_error) in [("gather_rms", 0.66, 0.079), ("density_rms", 0.77, 0.311)] {
+    for (key, max_ratio, max_error) in [("gather_rms", 0.835, 0.076), ("density_rms", 0.77, 0.311)]
+    {
         let ratio = error(last, key) / error(0, key);
         println!(
             "{key}: {:.4} at 1/32 of the photons, {:.4} at all (bound {max_error}), ratio \

@@ -396,7 +396,7 @@ fn furnace_box() {
     }
 
     // Final gathering: every gather ray sees L = ρ·2π/π = 1, so E_ind = π; the fast path too.
-    maps.precompute_irradiance(4, &|_| {});
+    maps.precompute_irradiance(&scene, 4, &|_| {});
     let rays = 256;
     let mut gathered = Vec::new();
     let mut fast = Vec::new();
@@ -417,11 +417,11 @@ fn furnace_box() {
     // variance here (the radiance is 1 everywhere). Measured over seeds 1–8 (photons traced
     // with seed s, gather streams seeded s + 1): σ of a point's error 0.75 % (pooled over the
     // 54 points, 0.30–1.17 % each); σ of their mean 0.23 %, more than the 0.10 % of
-    // independent rays as the points' rays read the same precomputed points; the replicates'
-    // mean −0.37 % (±0.08 %), the density estimate's boundary bias at precomputed points near
-    // the cube's edges (their disc is cut by the edge, so they read low). Bounds: the mean
-    // within 4σ + that bias (1.3 %), each point within 4σ (3.0 %).
-    let (sigma_point, sigma_mean, bias) = (0.0075, 0.0023, -0.0037f64);
+    // independent rays as the points' rays read the same precomputed points. The replicates'
+    // mean is +0.17 % (±0.08 %); it was −0.37 % before the precomputed points near the cube's
+    // edges were corrected for the part of their disc beyond the edge. Bounds: the mean
+    // within 4σ + that bias (1.1 %), each point within 4σ (3.0 %).
+    let (sigma_point, sigma_mean, bias) = (0.0075, 0.0023, 0.0017f64);
     let mean_gather = mean(&gathered);
     let worst = gathered.iter().fold(0.0f64, |w, e| w.max(e.abs()));
     let mean_bound = 4.0 * sigma_mean + bias.abs();

@@ -99,9 +99,9 @@ def settings(samples, seed, threads):
     scene.render.threads = threads
 
 
-def bake(meshes, width, height, samples, seed, threads):
+def bake(meshes, width, height, samples, seed, threads, kind="DIFFUSE"):
     """Cycles' irradiance in W/m^2, (height, width, 3) top-down, the mask of baked texels,
-    and the bake's wall time in seconds."""
+    and the bake's wall time in seconds. `kind` "EMIT" bakes emitted radiance instead."""
     settings(samples, seed, threads)
     image = bpy.data.images.new("atlas", width, height, alpha=True, float_buffer=True)
     image.colorspace_settings.name = "Non-Color"
@@ -114,7 +114,7 @@ def bake(meshes, width, height, samples, seed, threads):
         o.select_set(True)
     bpy.context.view_layer.objects.active = meshes[0]
     start = time.perf_counter()
-    bpy.ops.object.bake(type="DIFFUSE", pass_filter={"DIRECT", "INDIRECT"}, margin=0,
+    bpy.ops.object.bake(type=kind, pass_filter={"DIRECT", "INDIRECT"}, margin=0,
                         use_clear=True, target="IMAGE_TEXTURES")
     seconds = time.perf_counter() - start
     pixels = np.array(image.pixels[:], dtype=np.float64).reshape(height, width, 4)[::-1]
@@ -131,7 +131,8 @@ def main():
 
     ap = argparse.ArgumentParser(description="Cycles' irradiance bake of a kiln .glb's atlas")
     ap.add_argument("glb")
-    ap.add_argument("out", help=".npz: irradiance (W/m^2, rows top-down), baked mask, seconds")
+    ap.add_argument("out", help=".npz: irradiance (W/m^2, rows top-down), baked mask, "
+                    "emitter mask, seconds")
     ap.add_argument("--size", nargs=2, type=int, required=True, metavar=("WIDTH", "HEIGHT"))
     ap.add_argument("--samples", type=int, required=True)
     ap.add_argument("--seed", type=int, default=1)
@@ -139,7 +140,9 @@ def main():
     args = ap.parse_args()
     meshes = load(args.glb)
     irradiance, baked, seconds = bake(meshes, *args.size, args.samples, args.seed, args.threads)
-    np.savez(args.out, irradiance=irradiance, baked=baked, seconds=seconds)
+    emitted, _, _ = bake(meshes, *args.size, 1, args.seed, args.threads, kind="EMIT")
+    np.savez(args.out, irradiance=irradiance, baked=baked, emitter=emitted.max(axis=-1) > 0,
+             seconds=seconds)
     print(f"{args.samples} samples: {seconds:.2f} s", flush=True)
     os._exit(0)  # bpy 4.2 can crash in its own teardown; the result is written
 

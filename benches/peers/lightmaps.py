@@ -9,7 +9,10 @@ bakes (`kiln bake --quality production --seed 11..14`, made here when missing).
 
 Error: luminance of irradiance E, relative to the reference's, on the texels both engines
 bake, one texel in from every chart edge (where the two sample a texel's footprint
-differently), where the reference is above 2% of its median: mean (bias), RMS and 95th
+differently), off the emitter (Cycles' diffuse bake divides by the albedo, and the light's
+is 1e-4), off texels that Cycles' highest sample count leaves black (their centre lies in
+the dark, part of their footprint does not), where the reference is above 2% of its median:
+mean (bias), RMS and 95th
 percentile of |error|. The highest sample count also goes against the other Cycles bakes, as
 their noise-only error. The equal-error speed-up of kiln over Cycles is
 t_cycles (err_cycles / err_kiln)^2 / t_kiln: the time Cycles would need to reach kiln's error
@@ -57,8 +60,14 @@ def cycles_bake(glb, out, size, samples, threads):
     subprocess.run([sys.executable, HERE / "cycles_bake.py", glb, out, "--size", *map(str, size),
                     "--samples", str(samples), "--threads", str(threads)], check=True,
                    stdout=subprocess.DEVNULL)
-    result = np.load(out)
-    return float(result["seconds"]), luminance(result["irradiance"]), result["baked"]
+    return read_cycles(out)
+
+
+def read_cycles(path):
+    """A `cycles_bake.py` result: seconds, luminance, baked texels, emitter texels."""
+    result = np.load(path)
+    return (float(result["seconds"]), luminance(result["irradiance"]), result["baked"],
+            result["emitter"])
 
 
 def errors(map_, against, reference, mask):
@@ -79,6 +88,8 @@ def main():
     ap.add_argument("--samples", type=int, nargs="*", default=[16, 64, 256, 1024],
                     help="Cycles' samples per texel; the last is also its own reference")
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--reuse", action="store_true",
+                    help="keep the bakes already in --out (their recorded seconds) and compare")
     args = ap.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     for ref in args.reference:
@@ -100,7 +111,11 @@ def main():
         if kiln_runs:
             quality = kiln_runs.pop(0)
             out = args.out / f"kiln-{quality}"
-            seconds, report = kiln_bake(args.kiln, args.scene, out, quality, 1, args.threads)
+            if args.reuse and (out / "report.json").exists():
+                report = json.loads((out / "report.json").read_text())
+                seconds = report["seconds"]
+            else:
+                seconds, report = kiln_bake(args.kiln, args.scene, out, quality, 1, args.threads)
             total = read_exr(out / "photon" / "total.exr")
             runs.append(("kiln", quality, seconds, luminance(total[..., :3]), total[..., 3] > 0.5))
             glb = glb or out / "scene.glb"
@@ -108,8 +123,11 @@ def main():
             load.append(os.getloadavg()[0])
         if cycles_runs and glb:
             samples = cycles_runs.pop(0)
-            seconds, lum, baked = cycles_bake(glb, args.out / f"cycles-{samples}.npz", size,
-                                              samples, args.threads)
+            out = args.out / f"cycles-{samples}.npz"
+            if args.reuse and out.exists():
+                seconds, lum, baked, emitter = read_cycles(out)
+            else:
+                seconds, lum, baked, emitter = cycles_bake(glb, out, size, samples, args.threads)
             runs.append(("cycles", samples, seconds, lum, baked))
             print(f"cycles {samples} samples: {seconds:.2f} s", flush=True)
             load.append(os.getloadavg()[0])
@@ -117,8 +135,11 @@ def main():
     baked_by_all = covered.copy()
     for *_, baked in runs:
         baked_by_all &= baked
-    mask = ndimage.binary_erosion(baked_by_all) & (reference > 0.02 * np.median(reference[covered]))
     cycles_high = [r for r in runs if r[0] == "cycles"][-1]
+    # Texels Cycles leaves black at its highest count: the centre, which Cycles bakes, lies in
+    # the dark (under a block's edge) while part of the footprint, which kiln bakes, is lit.
+    mask = (ndimage.binary_erosion(baked_by_all) & ~emitter & (cycles_high[3] > 0)
+            & (reference > 0.02 * np.median(reference[covered])))
     table = []
     for engine, setting, seconds, lum, _ in runs:
         row = {"engine": engine, "setting": setting, "seconds": seconds,

@@ -3,6 +3,7 @@
 //! rendering with the baked maps agrees with the path tracer, and a comparison without
 //! radiosity maps fails cleanly.
 
+use crate::common::test_seed;
 use kiln::pipeline::{
     run_bake, run_render, BakeOptions, CameraChoice, Method, Progress, Quality, RenderIndirect,
     RenderOptions,
@@ -32,6 +33,7 @@ fn photon_and_radiosity_agree_per_wall() {
         texels_per_unit: Some(150.0),
         patch_size: 0.05,
         hemicube: 64,
+        seed: test_seed(1),
         ..BakeOptions::new(cornell())
     };
     run_bake(&opts, &mut Progress::new(true)).unwrap();

@@ -13,6 +13,7 @@
 //! the spread measured over seed replicates (the figures, and how they were measured, are in
 //! the test), and its bound allows for the estimator's deterministic bias.
 
+use crate::common::test_seed;
 use glam::Vec3;
 use kiln::material::fresnel_dielectric;
 use kiln::math::rng::Domain;
@@ -343,7 +344,8 @@ fn furnace_box() {
     let wall = b.material(MaterialDesc::diffuse(Rgb::splat(0.5)).emitting(Rgb::WHITE));
     b.cuboid(&Cuboid::new(Vec3::ZERO, Vec3::ONE), Facing::Inward, wall);
     let scene = b.load("furnace").unwrap();
-    let mut maps = trace(&scene, 300_000, 1);
+    let seed = test_seed(1);
+    let mut maps = trace(&scene, 300_000, seed);
     let s = &maps.stats;
     assert!(
         s.escaped[0].abs() < 1e-9 * s.emitted_power[0],
@@ -405,7 +407,7 @@ fn furnace_box() {
             p,
             error: Vec3::splat(1e-6),
         };
-        let mut rng = Rng::new(2, Domain::Texel, i as u64);
+        let mut rng = Rng::new(seed + 1, Domain::Texel, i as u64);
         gathered.push(rel_err(
             maps.gather_indirect(&scene, &at, n, n, rays, &mut rng)
                 .irradiance,

@@ -76,10 +76,9 @@ fn photon_and_radiosity_agree_per_wall() {
     // the edge: most of that error was the edges' bias, which grows with the estimate's
     // radius, so few photons gained most. Variance alone, with no floor, would give a ratio of
     // 1/√32 = 0.18. Bounds at 4σ of the replicates: the ratio and the error at the full count,
-    // which bounds the floor. A bias of the photon estimates shows only through the floor: a
-    // 3 % one downwards raises the gather's e(all) to about 0.087; one upwards is hidden where
-    // the photon estimates read low against radiosity, which a distance from the reference
-    // cannot tell from convergence.
+    // which bounds the floor. Planted in the gather (seed 1), a 3 % bias downwards raises
+    // e(all) to 0.080, over its bound; one upwards lowers e(1/32) to 0.080 and so raises the
+    // ratio to 0.845, over its bound: both fail.
     let points = summary["photon_convergence"].as_array().unwrap();
     let error = |i: usize, key: &str| points[i][key].as_f64().unwrap();
     let last = points.len() - 1;

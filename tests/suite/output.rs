@@ -44,7 +44,7 @@ impl Lcg {
 // EXR
 
 #[test]
-fn exr_round_trip_is_bit_exact_and_zip_compressed() {
+fn exr_round_trip_is_bit_exact_and_zip_compressed_by_line() {
     let dir = scratch("exr");
     let mut rng = Lcg(7);
     let (width, height) = (37, 21);
@@ -71,7 +71,7 @@ fn exr_round_trip_is_bit_exact_and_zip_compressed() {
     let meta = exr::meta::MetaData::read_from_file(&path, false).unwrap();
     assert_eq!(
         meta.headers[0].compression,
-        exr::compression::Compression::ZIP16
+        exr::compression::Compression::ZIP1
     );
 }
 

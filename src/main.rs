@@ -318,6 +318,10 @@ struct BakeArgs {
     /// Indirect light: final gathering, or the photon density estimate (fast preview).
     #[arg(long, value_enum, default_value_t = PhotonIndirectArg::Gather)]
     indirect: PhotonIndirectArg,
+    /// Also bake directional light maps (photon method): per texel L0 and one L1 vector
+    /// (MonoSH), as directional-l0.exr and directional-l1.exr, for normal-mapped surfaces.
+    #[arg(long)]
+    directional: bool,
     /// Also bake L2 spherical-harmonic light probes for dynamic objects into probes.json.
     #[arg(long)]
     probes: bool,
@@ -505,6 +509,7 @@ impl BakeArgs {
             ambient: self.ambient,
             force: self.force,
             glb_encoding: self.glb_encoding.into(),
+            directional: self.directional,
             probes: self.probes,
             max_probes: self.max_probes,
             shard: self.shard,

@@ -16,19 +16,31 @@
 //! thread count, and whichever tiles are baked together ([`bake_tiles`]): a bake can be
 //! resumed from finished tiles or shared out among machines.
 
-use super::cache::{self, Region};
+use super::cache::{self, Region, SmoothLight};
+use super::directional::TexelDirection;
 use super::texels::{TexelLayout, TexelSample};
 use super::tiles::{HalfBakes, TileBake, TileGrid, TILE_ROWS};
 use crate::math::rng::{Domain, Rng};
-use crate::math::Rgb;
+use crate::math::{IncidentL1, Rgb};
+use glam::Vec3;
 use rayon::prelude::*;
 use std::ops::Range;
+
+/// Light arriving at a texel sample.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Incident {
+    /// Irradiance in W/m².
+    pub irradiance: Rgb,
+    /// Its L0/L1 moments where the estimator is [directional](IrradianceEstimator::directional),
+    /// else zero.
+    pub l1: IncidentL1,
+}
 
 /// A smooth indirect estimate and where it may be reused.
 #[derive(Clone, Copy, Debug)]
 pub struct SmoothIndirect {
-    /// Irradiance in W/m².
-    pub irradiance: Rgb,
+    /// Irradiance in W/m², with its L0/L1 moments (see [`Incident`]).
+    pub light: Incident,
     /// Harmonic mean distance in metres to the surfaces the estimate saw: the estimate may be
     /// interpolated over about this distance (infinite when unknown).
     pub validity: f32,
@@ -38,14 +50,18 @@ pub struct SmoothIndirect {
 /// face; `rng` is the sample's own stream.
 pub trait IrradianceEstimator: Sync {
     /// Light arriving straight from the light sources.
-    fn direct(&self, sample: &TexelSample, rng: &mut Rng) -> Rgb;
+    fn direct(&self, sample: &TexelSample, rng: &mut Rng) -> Incident;
     /// Indirect light that varies sharply and is evaluated at every texel (caustics).
-    fn sharp_indirect(&self, sample: &TexelSample, rng: &mut Rng) -> Rgb;
+    fn sharp_indirect(&self, sample: &TexelSample, rng: &mut Rng) -> Incident;
     /// Indirect light that varies smoothly (diffuse interreflection).
     fn smooth_indirect(&self, sample: &TexelSample, rng: &mut Rng) -> SmoothIndirect;
     /// True when [`Self::smooth_indirect`] is expensive (final gathering): it is then computed
     /// through the irradiance cache instead of at every sample.
     fn cache_smooth(&self) -> bool;
+    /// True when the estimates carry the light's L0/L1 moments (`kiln bake --directional`):
+    /// the bake then keeps them per texel, and the map gets each texel's
+    /// [direction](super::directional).
+    fn directional(&self) -> bool;
 }
 
 /// How the atlas is filled.
@@ -84,6 +100,30 @@ pub struct Lightmap {
     /// Relative noise of each texel's total irradiance: |A − B| / (A + B) in luminance for its
     /// two half-bakes A and B (0 where uncovered or black).
     pub noise: Vec<f32>,
+    /// With `--directional`, each texel's directional light ([`super::directional`];
+    /// [`TexelDirection::NONE`] where uncovered); empty otherwise.
+    pub directional: Vec<TexelDirection>,
+}
+
+/// Which image of a directional light map.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DirectionalPart {
+    /// L0 = E / (1 + L1·n₀), linear RGB in W/m².
+    L0,
+    /// The L1 vector, dimensionless, world-space x, y, z in R, G, B.
+    L1,
+}
+
+impl DirectionalPart {
+    pub const ALL: [DirectionalPart; 2] = [DirectionalPart::L0, DirectionalPart::L1];
+
+    /// File stem used for this image ("directional-l0", "directional-l1").
+    pub fn name(self) -> &'static str {
+        match self {
+            DirectionalPart::L0 => "directional-l0",
+            DirectionalPart::L1 => "directional-l1",
+        }
+    }
 }
 
 /// Which light a light-map image holds.
@@ -111,6 +151,8 @@ impl Lightmap {
     /// Bytes per atlas texel: direct and indirect light, the noise, the covered flag.
     pub const BYTES_PER_TEXEL: usize =
         2 * std::mem::size_of::<Rgb>() + std::mem::size_of::<f32>() + std::mem::size_of::<bool>();
+    /// Bytes per atlas texel that `--directional` adds.
+    pub const DIRECTIONAL_BYTES_PER_TEXEL: usize = std::mem::size_of::<TexelDirection>();
 
     pub fn texel(&self, i: usize, c: Component) -> Rgb {
         match c {
@@ -130,11 +172,41 @@ impl Lightmap {
 
     /// [`Self::rgba`] of one page (pages never bleed into each other).
     pub fn page_rgba(&self, page: u32, c: Component, dilate_passes: u32) -> Vec<[f32; 4]> {
+        self.page_pixels(page, dilate_passes, |i| self.texel(i, c).to_array())
+    }
+
+    /// One image of the directional light map of one page, as [`Self::page_rgba`].
+    ///
+    /// # Panics
+    /// If the map is not directional.
+    pub fn page_directional(
+        &self,
+        page: u32,
+        part: DirectionalPart,
+        dilate_passes: u32,
+    ) -> Vec<[f32; 4]> {
+        assert!(!self.directional.is_empty(), "a directional light map");
+        self.page_pixels(page, dilate_passes, |i| {
+            let d = &self.directional[i];
+            match part {
+                DirectionalPart::L0 => d.l0(self.texel(i, Component::Total)).to_array(),
+                DirectionalPart::L1 => d.l1.to_array(),
+            }
+        })
+    }
+
+    /// The pixels `value` gives each texel of `page` (alpha 1 where covered), dilated.
+    fn page_pixels(
+        &self,
+        page: u32,
+        dilate_passes: u32,
+        value: impl Fn(usize) -> [f32; 3],
+    ) -> Vec<[f32; 4]> {
         let n = self.width as usize * self.height as usize;
         let mut px: Vec<[f32; 4]> = (page as usize * n..(page as usize + 1) * n)
             .map(|i| {
-                let v = self.texel(i, c);
-                [v.r, v.g, v.b, if self.covered[i] { 1.0 } else { 0.0 }]
+                let [r, g, b] = value(i);
+                [r, g, b, if self.covered[i] { 1.0 } else { 0.0 }]
             })
             .collect();
         super::dilate(self.width, self.height, &mut px, dilate_passes);
@@ -144,11 +216,18 @@ impl Lightmap {
 
 impl Lightmap {
     /// The light map of `layout` from every one of its tiles (in any order): each texel the
-    /// mean of its half-bakes, with their difference as its noise; and the bake's counts.
+    /// mean of its half-bakes, with their difference as its noise, and when `directional` the
+    /// direction of their mean moments at the texel's mean shading normal; and the bake's
+    /// counts.
     ///
     /// # Panics
-    /// If a tile is missing or does not match the layout.
-    pub fn from_tiles(layout: &TexelLayout, tiles: &[TileBake]) -> (Lightmap, BakeStats) {
+    /// If a tile is missing or does not match the layout, or `directional` and a tile lacks
+    /// moments.
+    pub fn from_tiles(
+        layout: &TexelLayout,
+        tiles: &[TileBake],
+        directional: bool,
+    ) -> (Lightmap, BakeStats) {
         let n = layout.texel_count();
         let grid = TileGrid::new(layout);
         let mut map = Lightmap {
@@ -159,7 +238,11 @@ impl Lightmap {
             indirect: vec![Rgb::BLACK; n],
             noise: vec![0.0; n],
             covered: (0..n).map(|i| layout.is_covered(i)).collect(),
+            directional: Vec::new(),
         };
+        if directional {
+            map.directional = vec![TexelDirection::NONE; n];
+        }
         let mut seen = vec![false; grid.count() as usize];
         let mut cache_records = 0;
         for tile in tiles {
@@ -178,6 +261,24 @@ impl Lightmap {
                 }
             }
             assert_eq!(count, tile.texels.len(), "tile {} does not fit", tile.tile);
+            if directional {
+                assert_eq!(
+                    tile.directional.len(),
+                    count,
+                    "tile {} is not directional",
+                    tile.tile
+                );
+                let covered = grid.texels(tile.tile).filter(|&i| map.covered[i]);
+                for (i, [a, b]) in covered.zip(&tile.directional) {
+                    let normal: Vec3 = layout
+                        .texel_samples(i)
+                        .iter()
+                        .map(|s| s.normal * s.weight)
+                        .sum();
+                    map.directional[i] =
+                        TexelDirection::new((*a + *b) * 0.5, normal.normalize_or_zero());
+                }
+            }
         }
         assert!(seen.iter().all(|&s| s), "a tile is missing");
         let stats = BakeStats {
@@ -220,6 +321,12 @@ pub const BAKE_BYTES_PER_COVERED: usize = std::mem::size_of::<HalfBakes>()
     + std::mem::size_of::<[[Rgb; 3]; HALVES]>()
     + HALVES * (std::mem::size_of::<Rgb>() + std::mem::size_of::<bool>())
     + cache::RECORD_BYTES / 16;
+
+/// Working bytes that a directional estimator adds to [`BAKE_BYTES_PER_COVERED`]: the
+/// finished half-bakes' moments and, in the band being baked, both halves' moment sums and
+/// smooth moments, and the cache records' moments.
+pub const DIRECTIONAL_BAKE_BYTES_PER_COVERED: usize =
+    3 * std::mem::size_of::<[IncidentL1; HALVES]>() + std::mem::size_of::<IncidentL1>() / 16;
 
 /// Working bytes of [`bake_tiles`] per atlas texel: the covered flag and the cache's record
 /// slot.
@@ -290,28 +397,37 @@ fn bake_band(
     };
 
     let cached = estimator.cache_smooth();
+    let directional = estimator.directional();
     // Direct and sharp indirect light at every sample, and the smooth part where it is cheap,
-    // for each half; one entry per covered texel.
-    let per_texel: Vec<[[Rgb; 3]; HALVES]> = texels
-        .par_iter()
-        .map(|&i| {
-            let mut sum = [[Rgb::BLACK; 3]; HALVES];
-            for (half, sum) in sum.iter_mut().enumerate() {
-                for (k, s) in layout.texel_samples(i).iter().enumerate() {
-                    let mut rng = stream(i, half, k);
-                    sum[0] += estimator.direct(s, &mut rng) * s.weight;
-                    sum[1] += estimator.sharp_indirect(s, &mut rng) * s.weight;
-                    if !cached {
-                        sum[2] += estimator.smooth_indirect(s, &mut rng).irradiance * s.weight;
-                    }
+    // for each half, and the moments of all of it; one entry per covered texel.
+    let sums = |i: usize| -> ([[Rgb; 3]; HALVES], [IncidentL1; HALVES]) {
+        let mut sum = [[Rgb::BLACK; 3]; HALVES];
+        let mut l1 = [IncidentL1::ZERO; HALVES];
+        for (half, (sum, l1)) in sum.iter_mut().zip(&mut l1).enumerate() {
+            for (k, s) in layout.texel_samples(i).iter().enumerate() {
+                let mut rng = stream(i, half, k);
+                let direct = estimator.direct(s, &mut rng);
+                let sharp = estimator.sharp_indirect(s, &mut rng);
+                sum[0] += direct.irradiance * s.weight;
+                sum[1] += sharp.irradiance * s.weight;
+                *l1 += (direct.l1 + sharp.l1) * s.weight;
+                if !cached {
+                    let smooth = estimator.smooth_indirect(s, &mut rng).light;
+                    sum[2] += smooth.irradiance * s.weight;
+                    *l1 += smooth.l1 * s.weight;
                 }
             }
-            if !cached {
-                progress(1);
-            }
-            sum
-        })
-        .collect();
+        }
+        if !cached {
+            progress(1);
+        }
+        (sum, l1)
+    };
+    let (per_texel, per_texel_l1): (Vec<_>, Vec<_>) = if directional {
+        texels.par_iter().map(|&i| sums(i)).unzip()
+    } else {
+        (texels.par_iter().map(|&i| sums(i).0).collect(), Vec::new())
+    };
     // The cache's region: the band and its halo, on this page.
     let region = cached.then(|| {
         let page = grid.tile(band.start).page as usize;
@@ -326,9 +442,13 @@ fn bake_band(
         }
     });
     // Each half-bake's smooth light, and whether each texel holds one of its records.
-    let smooth_half = |half: usize, progress: &(dyn Fn(u64) + Sync)| -> (Vec<Rgb>, Vec<bool>) {
+    let smooth_half = |half: usize, progress: &(dyn Fn(u64) + Sync)| -> SmoothLight {
         match &region {
-            None => (per_texel.iter().map(|t| t[half][2]).collect(), Vec::new()),
+            None => SmoothLight {
+                irradiance: per_texel.iter().map(|t| t[half][2]).collect(),
+                l1: Vec::new(),
+                placed: Vec::new(),
+            },
             Some(region) => cache::smooth_indirect(
                 layout,
                 estimator,
@@ -342,12 +462,13 @@ fn bake_band(
     };
     // The two half-bakes' caches are independent: built side by side, so that neither
     // waits at the other's level barriers. Progress counts the second.
-    let ((smooth_a, placed_a), (smooth_b, placed_b)) =
-        rayon::join(|| smooth_half(0, &|_| {}), || smooth_half(1, progress));
-    let smooth: [Vec<Rgb>; HALVES] = [smooth_a, smooth_b];
+    let smooth: [SmoothLight; HALVES] = {
+        let (a, b) = rayon::join(|| smooth_half(0, &|_| {}), || smooth_half(1, progress));
+        [a, b]
+    };
     let placed = |j: usize| {
-        let at = |p: &[bool]| u32::from(p.get(j).copied().unwrap_or(false));
-        at(&placed_a) + at(&placed_b)
+        let at = |s: &SmoothLight| u32::from(s.placed.get(j).copied().unwrap_or(false));
+        smooth.iter().map(at).sum::<u32>()
     };
 
     let mut tiles: Vec<TileBake> = band
@@ -355,6 +476,7 @@ fn bake_band(
         .map(|tile| TileBake {
             tile,
             texels: Vec::new(),
+            directional: Vec::new(),
             cache_records: 0,
         })
         .collect();
@@ -363,8 +485,14 @@ fn bake_band(
         let tile = &mut tiles[(i - atlas.start) / rows_per_tile];
         tile.texels.push(HalfBakes {
             direct: std::array::from_fn(|h| per_texel[j][h][0]),
-            indirect: std::array::from_fn(|h| per_texel[j][h][1] + smooth[h][j]),
+            indirect: std::array::from_fn(|h| per_texel[j][h][1] + smooth[h].irradiance[j]),
         });
+        if directional {
+            // The cache's moments (the uncached smooth light's are in the texel's sums).
+            tile.directional.push(std::array::from_fn(|h| {
+                per_texel_l1[j][h] + smooth[h].l1.get(j).copied().unwrap_or_default()
+            }));
+        }
         tile.cache_records += placed(j);
     }
     tiles

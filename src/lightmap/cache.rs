@@ -23,7 +23,7 @@
 use super::bake::{BakeSettings, IrradianceEstimator};
 use super::texels::{TexelLayout, TexelSample};
 use crate::math::rng::{Domain, Rng};
-use crate::math::Rgb;
+use crate::math::{IncidentL1, Rgb};
 use glam::Vec3;
 use rayon::prelude::*;
 use std::ops::Range;
@@ -58,6 +58,17 @@ pub fn halo_rows(settings: &BakeSettings) -> u32 {
     settings.cache_spacing.max(1) * level_spacings(settings).len() as u32
 }
 
+/// The smooth indirect light of one half-bake at the texels of a band, in their order.
+pub struct SmoothLight {
+    /// Irradiance in W/m².
+    pub irradiance: Vec<Rgb>,
+    /// Its L0/L1 moments, interpolated with the same weights, when the estimator is
+    /// directional; empty otherwise.
+    pub l1: Vec<IncidentL1>,
+    /// Whether each texel holds a record.
+    pub placed: Vec<bool>,
+}
+
 /// The smooth indirect light of one half-bake at `texels` (atlas indices of covered texels of
 /// a band of rows), in their order, and whether each holds a record.
 ///
@@ -71,11 +82,12 @@ pub fn smooth_indirect(
     region: &Region,
     texels: &[usize],
     progress: &(dyn Fn(u64) + Sync),
-) -> (Vec<Rgb>, Vec<bool>) {
+) -> SmoothLight {
+    let directional = estimator.directional();
     let (w, h) = (layout.width as usize, layout.height as usize);
     let s = settings.cache_spacing.max(1) as usize;
     let a = settings.cache_accuracy;
-    let record_at = |i: usize| -> Record {
+    let record_at = |i: usize| -> (Record, IncidentL1) {
         let sample = representative(layout.texel_samples(i));
         let mut rng = Rng::new(
             settings.seed,
@@ -87,29 +99,31 @@ pub fn smooth_indirect(
         // every texel would be no cache), never above the seed grid's reach.
         let foot = layout.footprints[i].max(1e-6);
         let r = est.validity.clamp(1.5 * foot, 4.0 * s as f32 * foot / a);
-        Record {
+        let record = Record {
             p: sample.position,
             n: sample.normal,
-            e: est.irradiance,
+            e: est.light.irradiance,
             r,
-        }
+        };
+        (record, est.light.l1)
     };
     let error = |rec: &Record, p: Vec3, n: Vec3| -> f32 {
         (p - rec.p).length() / rec.r + (1.0 - n.dot(rec.n)).max(0.0).sqrt()
     };
     // The records around texel i within the seed window, with their interpolation weights:
     // Ward's, times a tent that falls to zero at the window's edge.
-    let neighbours = |records: &Records, i: usize, f: &mut dyn FnMut(&Record, f32)| {
+    let neighbours = |records: &Records, i: usize, f: &mut dyn FnMut(usize, &Record, f32)| {
         let sample = representative(layout.texel_samples(i));
         let page = i / (w * h);
         let (x, y) = (i % w, (i / w) % h);
         for yy in y.saturating_sub(s)..(y + s + 1).min(h) {
             for xx in x.saturating_sub(s)..(x + s + 1).min(w) {
-                if let Some(rec) = records.at((page * h + yy) * w + xx) {
+                if let Some((k, rec)) = records.at((page * h + yy) * w + xx) {
                     let eps = error(rec, sample.position, sample.normal);
                     let tent = |d: usize| 1.0 - d as f32 / (s + 1) as f32;
                     if eps < a {
                         f(
+                            k,
                             rec,
                             (1.0 - eps / a) * tent(xx.abs_diff(x)) * tent(yy.abs_diff(y)),
                         );
@@ -125,7 +139,7 @@ pub fn smooth_indirect(
     };
     let mut records = Records::new(region.atlas.clone());
     for spacing in level_spacings(settings) {
-        let level: Vec<(usize, Record)> = region
+        let level: Vec<(usize, (Record, IncidentL1))> = region
             .texels
             .par_iter()
             .filter_map(|&i| {
@@ -133,31 +147,46 @@ pub fn smooth_indirect(
                     return None;
                 }
                 let mut valid = false;
-                neighbours(&records, i, &mut |_, _| valid = true);
+                neighbours(&records, i, &mut |_, _, _| valid = true);
                 (!valid).then(|| (i, record_at(i)))
             })
             .collect();
-        records.extend(level);
+        records.extend(level, directional);
     }
     // Interpolation.
-    let smooth = texels
-        .par_iter()
-        .map(|&i| {
-            progress(1);
-            let (mut sum, mut wsum) = (Rgb::BLACK, 0.0f32);
-            neighbours(&records, i, &mut |rec, wgt| {
-                sum += rec.e * wgt;
-                wsum += wgt;
-            });
-            if wsum > 0.0 {
-                sum / wsum
-            } else {
-                records.at(i).map_or(Rgb::BLACK, |r| r.e)
+    let interpolate = |i: usize| {
+        progress(1);
+        let (mut sum, mut wsum) = (Rgb::BLACK, 0.0f32);
+        let mut l1 = IncidentL1::ZERO;
+        neighbours(&records, i, &mut |k, rec, wgt| {
+            sum += rec.e * wgt;
+            wsum += wgt;
+            if directional {
+                l1 += records.l1[k] * wgt;
             }
-        })
-        .collect();
+        });
+        if wsum > 0.0 {
+            (sum / wsum, l1 * (1.0 / wsum))
+        } else {
+            records
+                .at(i)
+                .map_or((Rgb::BLACK, IncidentL1::ZERO), |(k, r)| {
+                    (r.e, records.l1.get(k).copied().unwrap_or_default())
+                })
+        }
+    };
+    let (irradiance, l1) = if directional {
+        texels.par_iter().map(|&i| interpolate(i)).unzip()
+    } else {
+        let irradiance = texels.par_iter().map(|&i| interpolate(i).0).collect();
+        (irradiance, Vec::new())
+    };
     let placed = texels.iter().map(|&i| records.at(i).is_some()).collect();
-    (smooth, placed)
+    SmoothLight {
+        irradiance,
+        l1,
+        placed,
+    }
 }
 
 /// Where a band's cache may place records.
@@ -184,6 +213,8 @@ struct Records {
     /// Index into `records` for each texel, [`Records::NONE`] where it has none.
     slot: Vec<u32>,
     records: Vec<Record>,
+    /// Each record's L0/L1 moments when the estimator is directional; empty otherwise.
+    l1: Vec<IncidentL1>,
 }
 
 impl Records {
@@ -194,26 +225,31 @@ impl Records {
             slot: vec![Records::NONE; atlas.len()],
             atlas,
             records: Vec::new(),
+            l1: Vec::new(),
         }
     }
 
-    /// The record at atlas texel `texel`; none outside the region.
-    fn at(&self, texel: usize) -> Option<&Record> {
+    /// The record at atlas texel `texel` with its index; none outside the region.
+    fn at(&self, texel: usize) -> Option<(usize, &Record)> {
         if !self.atlas.contains(&texel) {
             return None;
         }
         match self.slot[texel - self.atlas.start] {
             Records::NONE => None,
-            k => Some(&self.records[k as usize]),
+            k => Some((k as usize, &self.records[k as usize])),
         }
     }
 
-    /// Adds a record at each texel (texels without one so far).
-    fn extend(&mut self, records: Vec<(usize, Record)>) {
-        for (texel, record) in records {
+    /// Adds a record at each texel (texels without one so far), with its moments when
+    /// `directional`.
+    fn extend(&mut self, records: Vec<(usize, (Record, IncidentL1))>, directional: bool) {
+        for (texel, (record, l1)) in records {
             self.slot[texel - self.atlas.start] =
                 u32::try_from(self.records.len()).expect("under 2^32 records");
             self.records.push(record);
+            if directional {
+                self.l1.push(l1);
+            }
         }
     }
 }

@@ -22,6 +22,10 @@
 //! 4. [`dilate`]: [`dilate()`](dilate::dilate) fills the gutter around charts
 //!    from covered texels so bilinear lookups at chart edges stay clean.
 //!
+//! With `--directional` the estimates also carry the L0/L1 moments of the light, and the map
+//! gets each texel's [`directional`] light (MonoSH: L0 and one L1 vector) beside its
+//! irradiance.
+//!
 //! UVs follow glTF: `v = 0` is the image's top row, texel `(x, y)` covers
 //! `[x/W, (x+1)/W] × [y/H, (y+1)/H]`, and texels are numbered page-major, then
 //! row-major from the top.
@@ -30,6 +34,7 @@ pub mod atlas;
 pub mod bake;
 pub mod cache;
 pub mod dilate;
+pub mod directional;
 pub mod lookup;
 pub mod quality;
 pub mod texels;

@@ -8,7 +8,8 @@
 //! on however many threads or machines.
 
 use super::texels::TexelLayout;
-use crate::math::{Digest, Rgb};
+use crate::math::{Digest, IncidentL1, Rgb};
+use glam::Vec3;
 use std::ops::Range;
 
 /// Atlas rows per tile.
@@ -125,6 +126,9 @@ pub struct TileBake {
     pub tile: u32,
     /// Each covered texel of the tile, in atlas order.
     pub texels: Vec<HalfBakes>,
+    /// With `--directional`, each covered texel's half-bakes' L0/L1 moments of its total
+    /// light, in the same order; empty otherwise.
+    pub directional: Vec<[IncidentL1; 2]>,
     /// Irradiance-cache records placed at the tile's texels (both half-bakes).
     pub cache_records: u32,
 }
@@ -144,17 +148,34 @@ pub enum TileFormatError {
 
 /// The first bytes of a tile file, with the format's version.
 const MAGIC: &[u8; 8] = b"KILNTIL1";
+/// The first bytes of a directional tile's file (`--directional`).
+const MAGIC_DIRECTIONAL: &[u8; 8] = b"KILNTLD1";
 /// Header bytes: magic, key, tile, texel count, cache records.
 const HEADER: usize = 8 + 8 + 4 + 4 + 4;
 /// Bytes per texel: its half-bakes' direct and indirect RGB as f32.
 const TEXEL_BYTES: usize = 12 * 4;
+/// Bytes per texel of a directional tile, after all the texels: its half-bakes' moments,
+/// scalar and vector, as f32.
+const DIRECTIONAL_BYTES: usize = 8 * 4;
 
 impl TileBake {
     /// The tile as a file: a header with `key` (what bake it belongs to), every texel's
-    /// half-bakes as little-endian f32, and a digest of all of it.
+    /// half-bakes as little-endian f32, then (directional tiles) every texel's moments, and a
+    /// digest of all of it.
+    ///
+    /// # Panics
+    /// If the tile is directional but does not hold moments for every texel.
     pub fn to_bytes(&self, key: u64) -> Vec<u8> {
-        let mut out = Vec::with_capacity(HEADER + self.texels.len() * TEXEL_BYTES + 8);
-        out.extend_from_slice(MAGIC);
+        assert!(
+            self.directional.is_empty() || self.directional.len() == self.texels.len(),
+            "a directional tile has moments for every texel"
+        );
+        let per_texel = TEXEL_BYTES + self.directional_bytes();
+        let mut out = Vec::with_capacity(HEADER + self.texels.len() * per_texel + 8);
+        out.extend_from_slice(match self.directional.is_empty() {
+            true => MAGIC,
+            false => MAGIC_DIRECTIONAL,
+        });
         out.extend_from_slice(&key.to_le_bytes());
         out.extend_from_slice(&self.tile.to_le_bytes());
         out.extend_from_slice(&(self.texels.len() as u32).to_le_bytes());
@@ -166,19 +187,35 @@ impl TileBake {
                 }
             }
         }
+        for m in self.directional.iter().flatten() {
+            for v in [m.scalar, m.vector.x, m.vector.y, m.vector.z] {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+        }
         let digest = Digest::new().bytes(&out).finish();
         out.extend_from_slice(&digest.to_le_bytes());
         out
     }
 
+    /// Bytes per texel its moments take in the file.
+    fn directional_bytes(&self) -> usize {
+        if self.directional.is_empty() {
+            0
+        } else {
+            DIRECTIONAL_BYTES
+        }
+    }
+
     /// Reads what [`Self::to_bytes`] wrote, refusing a tile of another bake (`key`), another
-    /// tile than `tile`, or damaged bytes.
+    /// tile than `tile`, or damaged bytes. Its magic says whether it is directional (and the
+    /// key tells a `--directional` bake from a plain one).
     pub fn from_bytes(bytes: &[u8], key: u64, tile: u32) -> Result<TileBake, TileFormatError> {
         let word = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().expect("4 bytes"));
         let long = |at: usize| u64::from_le_bytes(bytes[at..at + 8].try_into().expect("8 bytes"));
-        if bytes.len() < HEADER + 8 || &bytes[..8] != MAGIC {
+        if bytes.len() < HEADER + 8 || (&bytes[..8] != MAGIC && &bytes[..8] != MAGIC_DIRECTIONAL) {
             return Err(TileFormatError::Header);
         }
+        let directional = &bytes[..8] == MAGIC_DIRECTIONAL;
         if long(8) != key {
             return Err(TileFormatError::OtherBake);
         }
@@ -190,9 +227,13 @@ impl TileBake {
         }
         let count = word(20) as usize;
         let body = bytes.len() - 8;
-        if body != HEADER + count * TEXEL_BYTES
-            || Digest::new().bytes(&bytes[..body]).finish() != long(body)
-        {
+        let plain = HEADER + count * TEXEL_BYTES;
+        let moments = if directional {
+            count * DIRECTIONAL_BYTES
+        } else {
+            0
+        };
+        if body != plain + moments || Digest::new().bytes(&bytes[..body]).finish() != long(body) {
             return Err(TileFormatError::Damaged);
         }
         let f = |at: usize| f32::from_le_bytes(bytes[at..at + 4].try_into().expect("4 bytes"));
@@ -206,9 +247,23 @@ impl TileBake {
                 }
             })
             .collect();
+        let l1 = |at: usize| IncidentL1 {
+            scalar: f(at),
+            vector: Vec3::new(f(at + 4), f(at + 8), f(at + 12)),
+        };
+        let directional = match directional {
+            true => (0..count)
+                .map(|k| {
+                    let at = plain + k * DIRECTIONAL_BYTES;
+                    [l1(at), l1(at + 16)]
+                })
+                .collect(),
+            false => Vec::new(),
+        };
         Ok(TileBake {
             tile,
             texels,
+            directional,
             cache_records: word(24),
         })
     }

@@ -50,7 +50,9 @@ pub use difference::{
     RelativeDifference, FALSE_COLOUR_FULL_SCALE, ZERO_FRACTION,
 };
 pub use dir::{occupant, remove_unfinished, Occupant, OutputDir};
-pub use glb::{write_lightmapped_glb, LightmapEncoding, LightmappedGlb, LightmappedPrimitive};
+pub use glb::{
+    write_lightmapped_glb, DirectionalFiles, LightmapEncoding, LightmappedGlb, LightmappedPrimitive,
+};
 pub use plot::{write_plot, Plot, Series};
 pub use report::write_report;
 pub use report_html::{write_report_html, ReportPage, Table};

@@ -18,7 +18,7 @@ use super::storage::{OctUnit, PackedRgb};
 use super::PhotonMaps;
 use crate::geometry::{Ray, SurfacePosition};
 use crate::material::{Lobe, Transport};
-use crate::math::{sampling, Frame, Rgb, Rng};
+use crate::math::{sampling, Frame, IncidentL1, Rgb, Rng};
 use crate::scene::{DirectSampling, Scene};
 use glam::Vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
@@ -215,6 +215,9 @@ pub struct Gathered {
     /// Harmonic mean of the distances (m) to the surfaces the gather rays hit first: the
     /// scale over which the estimate may be interpolated (Ward's irradiance cache).
     pub harmonic_mean_distance: f32,
+    /// The L0/L1 moments of the same light (`kiln bake --directional`): each ray's radiance
+    /// over its pdf cos/π, along the ray.
+    pub l1: IncidentL1,
 }
 
 impl PhotonMaps {
@@ -265,18 +268,23 @@ impl PhotonMaps {
         let frame = Frame::from_normal(ns);
         let shift = rng.next_vec2();
         let mut sum = Rgb::BLACK;
+        let mut l1 = IncidentL1::ZERO;
         let mut inverse_distances = 0.0f32;
         for i in 0..rays {
-            let wi = frame.to_world(sampling::cosine_hemisphere(sampling::r2(i, shift)));
+            let local = sampling::cosine_hemisphere(sampling::r2(i, shift));
+            let wi = frame.to_world(local);
             if wi.dot(ng) <= 0.0 {
                 continue;
             }
             let (radiance, distance) = self.gather_radiance(scene, at.spawn_ray(ng, wi), rng);
             sum += radiance;
+            l1.add_irradiance(wi, radiance.luminance(), local.z);
             inverse_distances += 1.0 / distance.max(1e-6);
         }
+        let per_ray = PI / rays.max(1) as f32;
         Gathered {
-            irradiance: sum * (PI / rays.max(1) as f32),
+            irradiance: sum * per_ray,
+            l1: l1 * per_ray,
             harmonic_mean_distance: if inverse_distances > 0.0 {
                 rays as f32 / inverse_distances
             } else {
@@ -360,6 +368,12 @@ impl PhotonMaps {
             .irradiance(p, n, PhotonPaths::All, &self.caustic_estimate)
     }
 
+    /// [`PhotonMaps::caustic_irradiance`] with its L0/L1 moments.
+    pub fn caustic_irradiance_l1(&self, p: Vec3, n: Vec3) -> (Rgb, IncidentL1) {
+        self.caustic
+            .irradiance_l1(p, n, PhotonPaths::All, &self.caustic_estimate)
+    }
+
     /// Indirect irradiance (W/m²) at `p` on the side of `n` straight from the density
     /// estimates, without gathering (`--indirect photons`, a fast preview): the global map's
     /// photons with a diffuse bounce plus the caustic map.
@@ -367,5 +381,14 @@ impl PhotonMaps {
         self.global
             .irradiance(p, n, PhotonPaths::DiffuseIndirect, &self.global_estimate)
             + self.caustic_irradiance(p, n)
+    }
+
+    /// [`PhotonMaps::indirect_estimate`] with its L0/L1 moments.
+    pub fn indirect_estimate_l1(&self, p: Vec3, n: Vec3) -> (Rgb, IncidentL1) {
+        let (global, global_l1) =
+            self.global
+                .irradiance_l1(p, n, PhotonPaths::DiffuseIndirect, &self.global_estimate);
+        let (caustic, caustic_l1) = self.caustic_irradiance_l1(p, n);
+        (global + caustic, global_l1 + caustic_l1)
     }
 }

@@ -2,7 +2,7 @@
 //! estimates of irradiance.
 
 use super::storage::{Photon, CAUSTIC, DIRECT};
-use crate::math::Rgb;
+use crate::math::{IncidentL1, Rgb};
 use glam::Vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
@@ -215,12 +215,53 @@ impl PhotonMap {
         settings: &EstimateSettings,
     ) -> [Rgb; N] {
         let mut sums = [Rgb::BLACK; N];
-        let Some(tree) = &self.tree else {
-            return sums;
+        let Some(area) = self.visit_estimate(p, n, settings, |photon, flux| {
+            for (sum, paths) in sums.iter_mut().zip(paths) {
+                if paths.accepts(photon.flags()) {
+                    *sum += flux;
+                }
+            }
+        }) else {
+            return [Rgb::BLACK; N];
         };
-        let Some(k) = NonZeroUsize::new(settings.k) else {
-            return sums;
+        sums.map(|sum| sum / area)
+    }
+
+    /// [`PhotonMap::irradiance`] with the L0/L1 moments of the same photons
+    /// (`kiln bake --directional`): each photon's share of the irradiance over its cosine to
+    /// `n`, along its incident direction.
+    pub fn irradiance_l1(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        paths: PhotonPaths,
+        settings: &EstimateSettings,
+    ) -> (Rgb, IncidentL1) {
+        let (mut sum, mut l1) = (Rgb::BLACK, IncidentL1::ZERO);
+        let Some(area) = self.visit_estimate(p, n, settings, |photon, flux| {
+            if paths.accepts(photon.flags()) {
+                sum += flux;
+                let wi = photon.incident();
+                l1.add_irradiance(wi, flux.luminance(), wi.dot(n));
+            }
+        }) else {
+            return (Rgb::BLACK, IncidentL1::ZERO);
         };
+        (sum / area, l1 * (1.0 / area))
+    }
+
+    /// The photons of a k-NN estimate at `p` on the side of `n`: `visit` is given each photon
+    /// that counts and its kernel-weighted flux (W); returns the area (m²) the flux sum is to
+    /// be divided by, `None` when the estimate is empty.
+    fn visit_estimate(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        settings: &EstimateSettings,
+        mut visit: impl FnMut(&Photon, Rgb),
+    ) -> Option<f32> {
+        let tree = self.tree.as_ref()?;
+        let k = NonZeroUsize::new(settings.k)?.get();
         let max_r2 = settings.max_radius * settings.max_radius;
         // The k nearest within the max radius, by radius searches that collect every photon
         // in a disc (unsorted; far cheaper per photon than a k-NN search, which keeps its
@@ -228,7 +269,6 @@ impl PhotonMap {
         // density (a quarter of the max radius, see `EstimateSettings::adaptive`), doubled
         // until k photons lie inside or the max radius is reached, then the k nearest of
         // those selected.
-        let k = k.get();
         let mut r2 = max_r2 / 16.0;
         let mut found: Vec<Neighbour> = Vec::with_capacity(4 * k);
         loop {
@@ -255,20 +295,18 @@ impl PhotonMap {
             max_r2
         };
         if r2.is_nan() || r2 <= 0.0 {
-            return sums;
+            return None;
         }
         for f in &found {
             let photon = &self.photons[f.item as usize];
             if photon.normal().dot(n) < settings.min_normal_cos || photon.incident().dot(n) <= 0.0 {
                 continue;
             }
-            let flux = photon.flux() * settings.kernel.weight(f.distance, r2);
-            for (sum, paths) in sums.iter_mut().zip(paths) {
-                if paths.accepts(photon.flags()) {
-                    *sum += flux;
-                }
-            }
+            visit(
+                photon,
+                photon.flux() * settings.kernel.weight(f.distance, r2),
+            );
         }
-        sums.map(|sum| sum / (settings.kernel.normalisation() * PI * r2))
+        Some(settings.kernel.normalisation() * PI * r2)
     }
 }

@@ -350,6 +350,7 @@ fn settings_digest(opts: &BakeOptions) -> u64 {
         solver: opts.solver,
         tolerance: opts.tolerance,
         ambient: opts.ambient,
+        directional: opts.directional,
     };
     let json = serde_json::to_string(&settings).expect("settings serialise");
     Digest::new().bytes(json.as_bytes()).finish()
@@ -372,6 +373,9 @@ struct KeyedSettings {
     solver: crate::radiosity::Solver,
     tolerance: f32,
     ambient: bool,
+    /// Left out when false, so that a plain bake keeps the key it had before the flag.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    directional: bool,
 }
 
 /// A digest of everything in `scene` that light depends on.

@@ -441,6 +441,7 @@ pub fn photon_convergence(
                 direct: DirectSampling::PUNCTUAL_ONLY,
                 gather_rays: gather_rays * STUDY_GATHER_FACTOR,
                 indirect,
+                directional: false,
             };
             let (gather, density) = (
                 estimator(PhotonIndirect::Gather),
@@ -451,9 +452,9 @@ pub fn photon_convergence(
                 .enumerate()
                 .map(|(i, (s, reference))| {
                     let mut rng = Rng::new(settings.seed, Domain::Texel, i as u64);
-                    let gathered = gather.smooth_indirect(s, &mut rng).irradiance
-                        + gather.sharp_indirect(s, &mut rng);
-                    let density = density.smooth_indirect(s, &mut rng).irradiance;
+                    let gathered = gather.smooth_indirect(s, &mut rng).light.irradiance
+                        + gather.sharp_indirect(s, &mut rng).irradiance;
+                    let density = density.smooth_indirect(s, &mut rng).light.irradiance;
                     let relative = |e: Rgb| {
                         output::symmetric_relative_difference(e.luminance(), *reference) as f64
                     };

@@ -2,10 +2,10 @@
 //! stages are wired, so that `lightmap` does not know whether photons or radiosity fill it.
 
 use crate::geometry::SurfacePosition;
-use crate::lightmap::bake::{IrradianceEstimator, SmoothIndirect};
+use crate::lightmap::bake::{Incident, IrradianceEstimator, SmoothIndirect};
 use crate::lightmap::TexelSample;
-use crate::math::{Rgb, Rng};
-use crate::photon::{PhotonMaps, PhotonPaths};
+use crate::math::{IncidentL1, Rgb, Rng};
+use crate::photon::PhotonMaps;
 use crate::radiosity::{Irradiance, RadiositySolution};
 use crate::scene::{DirectSampling, Scene};
 use glam::Vec3;
@@ -40,28 +40,39 @@ pub struct PhotonEstimator<'a> {
     /// Final-gather rays per irradiance-cache record.
     pub gather_rays: u32,
     pub indirect: PhotonIndirect,
+    /// Estimate the light's L0/L1 moments too (`--directional`).
+    pub directional: bool,
 }
 
 impl IrradianceEstimator for PhotonEstimator<'_> {
-    fn direct(&self, s: &TexelSample, rng: &mut Rng) -> Rgb {
-        self.scene
-            .direct_irradiance(
-                &sample_position(s),
-                s.geometric_normal,
-                s.normal,
-                &self.direct,
-                None,
-                rng,
-            )
-            .irradiance
+    fn direct(&self, s: &TexelSample, rng: &mut Rng) -> Incident {
+        let d = self.scene.direct_irradiance(
+            &sample_position(s),
+            s.geometric_normal,
+            s.normal,
+            &self.direct,
+            None,
+            rng,
+        );
+        self.incident(d.irradiance, d.l1)
     }
 
-    fn sharp_indirect(&self, s: &TexelSample, _rng: &mut Rng) -> Rgb {
+    fn sharp_indirect(&self, s: &TexelSample, _rng: &mut Rng) -> Incident {
         match self.indirect {
             PhotonIndirect::Gather if !self.maps.caustic.is_empty() => {
-                self.maps.caustic_irradiance(s.position, s.geometric_normal)
+                if self.directional {
+                    let (irradiance, l1) = self
+                        .maps
+                        .caustic_irradiance_l1(s.position, s.geometric_normal);
+                    Incident { irradiance, l1 }
+                } else {
+                    self.incident(
+                        self.maps.caustic_irradiance(s.position, s.geometric_normal),
+                        IncidentL1::ZERO,
+                    )
+                }
             }
-            _ => Rgb::BLACK,
+            _ => Incident::default(),
         }
     }
 
@@ -77,24 +88,50 @@ impl IrradianceEstimator for PhotonEstimator<'_> {
                     rng,
                 );
                 SmoothIndirect {
-                    irradiance: g.irradiance,
+                    light: self.incident(g.irradiance, g.l1),
                     validity: g.harmonic_mean_distance,
                 }
             }
-            PhotonIndirect::Photons => SmoothIndirect {
-                irradiance: self.maps.global.irradiance(
-                    s.position,
-                    s.geometric_normal,
-                    PhotonPaths::DiffuseIndirect,
-                    &self.maps.global_estimate,
-                ) + self.maps.caustic_irradiance(s.position, s.geometric_normal),
-                validity: f32::INFINITY,
-            },
+            PhotonIndirect::Photons => {
+                let light = if self.directional {
+                    let (irradiance, l1) = self
+                        .maps
+                        .indirect_estimate_l1(s.position, s.geometric_normal);
+                    Incident { irradiance, l1 }
+                } else {
+                    self.incident(
+                        self.maps.indirect_estimate(s.position, s.geometric_normal),
+                        IncidentL1::ZERO,
+                    )
+                };
+                SmoothIndirect {
+                    light,
+                    validity: f32::INFINITY,
+                }
+            }
         }
     }
 
     fn cache_smooth(&self) -> bool {
         self.indirect == PhotonIndirect::Gather
+    }
+
+    fn directional(&self) -> bool {
+        self.directional
+    }
+}
+
+impl PhotonEstimator<'_> {
+    /// `irradiance` with its moments `l1` when the bake is directional, else with none.
+    fn incident(&self, irradiance: Rgb, l1: IncidentL1) -> Incident {
+        Incident {
+            irradiance,
+            l1: if self.directional {
+                l1
+            } else {
+                IncidentL1::ZERO
+            },
+        }
     }
 }
 
@@ -116,22 +153,33 @@ impl RadiosityEstimator<'_> {
 }
 
 impl IrradianceEstimator for RadiosityEstimator<'_> {
-    fn direct(&self, s: &TexelSample, _rng: &mut Rng) -> Rgb {
-        self.at(s).direct
+    fn direct(&self, s: &TexelSample, _rng: &mut Rng) -> Incident {
+        Incident {
+            irradiance: self.at(s).direct,
+            l1: IncidentL1::ZERO,
+        }
     }
 
-    fn sharp_indirect(&self, _s: &TexelSample, _rng: &mut Rng) -> Rgb {
-        Rgb::BLACK
+    fn sharp_indirect(&self, _s: &TexelSample, _rng: &mut Rng) -> Incident {
+        Incident::default()
     }
 
     fn smooth_indirect(&self, s: &TexelSample, _rng: &mut Rng) -> SmoothIndirect {
         SmoothIndirect {
-            irradiance: self.at(s).indirect,
+            light: Incident {
+                irradiance: self.at(s).indirect,
+                l1: IncidentL1::ZERO,
+            },
             validity: f32::INFINITY,
         }
     }
 
     fn cache_smooth(&self) -> bool {
+        false
+    }
+
+    /// Radiosity's solution holds irradiance per patch, not where it came from.
+    fn directional(&self) -> bool {
         false
     }
 }

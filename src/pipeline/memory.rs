@@ -518,6 +518,15 @@ pub fn bake_estimate(opts: &BakeOptions, sizes: &BakeSizes) -> MemoryEstimate {
     let bake_sums = s.covered_texels * bake::BAKE_BYTES_PER_COVERED as u64
         + s.atlas_texels * bake::BAKE_BYTES_PER_TEXEL as u64;
     let lightmap = s.atlas_texels * Lightmap::BYTES_PER_TEXEL as u64;
+    // What `--directional` adds to the photon method's bake and map.
+    let (photon_bake_sums, photon_lightmap) = if opts.directional {
+        (
+            bake_sums + s.covered_texels * bake::DIRECTIONAL_BAKE_BYTES_PER_COVERED as u64,
+            lightmap + s.atlas_texels * Lightmap::DIRECTIONAL_BYTES_PER_TEXEL as u64,
+        )
+    } else {
+        (bake_sums, lightmap)
+    };
     let precomputed = if opts.indirect == PhotonIndirect::Gather {
         s.stored_global.div_ceil(4) * PrecomputedIrradiance::BYTES_PER_POINT as u64
     } else {
@@ -542,8 +551,8 @@ pub fn bake_estimate(opts: &BakeOptions, sizes: &BakeSizes) -> MemoryEstimate {
         phases.push(
             common("light map")
                 .part("photon maps", photon_maps, "--photons")
-                .part("bake sums", bake_sums, TEXELS)
-                .part("light map", lightmap, TEXELS),
+                .part("bake sums", photon_bake_sums, TEXELS)
+                .part("light map", photon_lightmap, TEXELS),
         );
     }
     if uses_radiosity(opts.method) {
@@ -551,7 +560,7 @@ pub fn bake_estimate(opts: &BakeOptions, sizes: &BakeSizes) -> MemoryEstimate {
             if photons {
                 phase.part("photon maps", photon_maps, "--photons").part(
                     "photon light map",
-                    lightmap,
+                    photon_lightmap,
                     TEXELS,
                 )
             } else {
@@ -578,18 +587,15 @@ pub fn bake_estimate(opts: &BakeOptions, sizes: &BakeSizes) -> MemoryEstimate {
     // primitives (the charts again) and the file's buffer as it grows and is assembled
     // (about three copies of its data, measured on the city).
     let rgba = std::mem::size_of::<[f32; 4]>() as u64;
-    phases.push(
-        common("output")
-            .part("light maps", methods * lightmap, TEXELS)
-            .part(
-                "images",
-                2 * (4 * s.pages).min(s.threads) * s.page_texels * rgba,
-                TEXELS,
-            ),
-    );
+    let maps = methods * lightmap + photons as u64 * (photon_lightmap - lightmap);
+    phases.push(common("output").part("light maps", maps, TEXELS).part(
+        "images",
+        2 * (4 * s.pages).min(s.threads) * s.page_texels * rgba,
+        TEXELS,
+    ));
     phases.push(
         common("scene.glb")
-            .part("light maps", methods * lightmap, TEXELS)
+            .part("light maps", maps, TEXELS)
             .part("images", s.atlas_texels * rgba, TEXELS)
             .part("glb data", s.chart_bytes + 3 * s.glb_bytes, "--max-memory"),
     );

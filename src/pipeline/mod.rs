@@ -21,21 +21,23 @@ pub use memory::{max_photons, memory_limit_bytes, MemoryEstimate, MemoryLimit};
 pub use progress::{peak_memory_mib, Progress, Stage, StageTiming};
 pub use render::{compare_images, run_render, CameraChoice, RenderIndirect, RenderOptions};
 pub use report::{
-    AtlasReport, GlbReport, PhotonReport, ProbeReport, RadiosityReport, Report, TexelsPerPatch,
+    AtlasReport, DirectionalReport, GlbReport, PhotonReport, ProbeReport, RadiosityReport, Report,
+    TexelsPerPatch,
 };
 pub use settings::{max_threads, validate_for_scene, validate_threads};
 pub use unwrap::{unwrap, SceneAtlas};
 
 use crate::error::{Error, Result};
 use crate::lightmap::bake::{
-    bake_tiles, BakeSettings, BakeStats, Component, IrradianceEstimator, Lightmap,
+    bake_tiles, BakeSettings, BakeStats, Component, DirectionalPart, IrradianceEstimator, Lightmap,
 };
+use crate::lightmap::directional::TexelDirection;
 use crate::lightmap::lookup::{LightmapLookup, TriangleUv};
 use crate::lightmap::quality::{MapQuality, SeamTriangle};
 use crate::lightmap::tiles::{Shard, TileGrid};
 use crate::lightmap::{AtlasSettings, TexelLayout, DEFAULT_TEXELS_PER_UNIT};
 use crate::math::Rgb;
-use crate::output::{self, LightmapEncoding, OutputDir, RgbaImage};
+use crate::output::{self, DirectionalFiles, LightmapEncoding, OutputDir, RgbaImage};
 use crate::photon::{trace_photons, PhotonMaps, PhotonSettings};
 use crate::probe::{ProbeFile, ProbeSettings};
 use crate::radiosity::{FormFactorMethod, RadiositySettings, Solver};
@@ -185,6 +187,9 @@ pub struct BakeOptions {
     pub force: bool,
     /// How scene.glb stores the light-map pages.
     pub glb_encoding: LightmapEncoding,
+    /// Also bake directional light maps (L0 and an L1 vector per texel) for the photon method.
+    #[serde(default)]
+    pub directional: bool,
     /// Also bake L2 SH light probes into `probes.json`.
     pub probes: bool,
     /// Most probe candidates (`--max-probes`).
@@ -219,6 +224,7 @@ impl BakeOptions {
             ambient: radiosity.ambient,
             force: false,
             glb_encoding: LightmapEncoding::default(),
+            directional: false,
             probes: false,
             max_probes: DEFAULT_MAX_PROBES,
             shard: None,
@@ -581,7 +587,7 @@ fn bake_method(
     if inputs.opts.shard.is_some() {
         return Ok(None);
     }
-    let (map, mut stats) = Lightmap::from_tiles(layout, &tiles);
+    let (map, mut stats) = Lightmap::from_tiles(layout, &tiles, estimator.directional());
     stats.tiles_read = read;
     Ok(Some((map, stats)))
 }
@@ -684,6 +690,7 @@ fn photon_lightmap(
         direct: inputs.quality.direct,
         gather_rays: inputs.quality.gather_rays.div_ceil(2),
         indirect: opts.indirect,
+        directional: opts.directional,
     };
     let Some((mut map, bake_stats)) =
         bake_method(inputs, "photon", &estimator, "light map", progress)?
@@ -703,6 +710,10 @@ fn photon_lightmap(
         bake: bake_stats,
         indirect: opts.indirect,
         non_finite_texels,
+        directional: opts.directional.then(|| DirectionalReport {
+            formula: DIRECTIONAL_FORMULA.into(),
+            pages: directional_files("photon", map.pages),
+        }),
     };
     let map = MethodMap {
         method: "photon",
@@ -747,10 +758,11 @@ fn write_outputs(
     progress: &mut Progress,
 ) -> Result<GlbReport> {
     let padding = inputs.atlas_settings.padding;
-    // Progress in files: per method and page three EXRs, a PNG and the noise EXR; the .glb.
+    // Progress in files: per method and page three EXRs, a PNG and the noise EXR (and two
+    // directional EXRs); the .glb.
     let files: u64 = maps
         .iter()
-        .map(|m| u64::from(m.map.pages) * LIGHTMAP_FILES_PER_PAGE)
+        .map(|m| u64::from(m.map.pages) * lightmap_files_per_page(&m.map))
         .sum::<u64>()
         + 1;
     let stage = progress.stage("output", files);
@@ -759,11 +771,16 @@ fn write_outputs(
         write_lightmaps(dir, m.method, &m.map, padding, &written)?;
     }
     let pages = page_images(&maps[0].map, Component::Total, padding);
+    let directional = match maps[0].map.directional.is_empty() {
+        true => Vec::new(),
+        false => directional_files(maps[0].method, maps[0].map.pages),
+    };
     let glb_path = dir.join("scene.glb");
     let glb = output::write_lightmapped_glb(
         &inputs.scene.source,
         &inputs.scene_atlas.lightmapped_primitives(inputs.scene),
         &pages,
+        &directional,
         inputs.opts.glb_encoding,
         &glb_path,
     )
@@ -842,14 +859,18 @@ fn bake_probes(
 /// were. Loading refuses non-finite inputs, so this is the last guard, not the cure.
 fn drop_non_finite(map: &mut Lightmap, method: &str, progress: &Progress) -> usize {
     let mut dropped = 0;
-    for ((direct, indirect), noise) in map
+    for (i, ((direct, indirect), noise)) in map
         .direct
         .iter_mut()
         .zip(&mut map.indirect)
         .zip(&mut map.noise)
+        .enumerate()
     {
         if !(direct.is_finite() && indirect.is_finite() && noise.is_finite()) {
             (*direct, *indirect, *noise) = (Rgb::BLACK, Rgb::BLACK, 0.0);
+            if let Some(d) = map.directional.get_mut(i) {
+                *d = TexelDirection::NONE;
+            }
             dropped += 1;
         }
     }
@@ -1009,13 +1030,55 @@ fn page_image(map: &Lightmap, page: u32, c: Component, padding: u32) -> RgbaImag
     }
 }
 
-/// Files [`write_lightmaps`] writes per atlas page: three EXRs, the PNG preview, noise.exr.
-const LIGHTMAP_FILES_PER_PAGE: u64 = 5;
+/// Files [`write_lightmaps`] writes per atlas page of `map`: three EXRs, the PNG preview,
+/// noise.exr, and the two directional EXRs of a directional map.
+fn lightmap_files_per_page(map: &Lightmap) -> u64 {
+    if map.directional.is_empty() {
+        5
+    } else {
+        7
+    }
+}
+
+/// One kind of image [`write_lightmaps`] writes per page.
+#[derive(Clone, Copy, Debug)]
+enum PageImage {
+    Light(Component),
+    Noise,
+    Directional(DirectionalPart),
+}
+
+/// How an engine lights a surface from the directional light maps (`lightmap::directional`).
+pub const DIRECTIONAL_FORMULA: &str =
+    "E(n) = L0 * max(0, 1 + dot(L1, n)) per channel, n the unit world-space shading normal; \
+     outgoing radiance albedo * E(n) / pi";
+
+/// The file name of page `page` of the image `stem`: `stem.exr`, `stem-<page>.exr` after the
+/// first page.
+fn page_file(stem: &str, page: u32) -> String {
+    if page == 0 {
+        format!("{stem}.exr")
+    } else {
+        format!("{stem}-{page}.exr")
+    }
+}
+
+/// Each page's directional EXRs in `method`'s folder, relative to the bake folder.
+fn directional_files(method: &str, pages: u32) -> Vec<DirectionalFiles> {
+    let file = |part: DirectionalPart, page| format!("{method}/{}", page_file(part.name(), page));
+    (0..pages)
+        .map(|page| DirectionalFiles {
+            l0: file(DirectionalPart::L0, page),
+            l1: file(DirectionalPart::L1, page),
+        })
+        .collect()
+}
 
 /// `DIR/<method>/{direct,indirect,total}.exr` (with `-<page>` for pages after the first), the
 /// tone-mapped `total.png` preview, and `noise.exr`: each texel's relative noise in total
-/// light, |A − B|/(A + B) of its two half-bakes, in every channel. The files are written in
-/// parallel; `written` counts them.
+/// light, |A − B|/(A + B) of its two half-bakes, in every channel; for a directional map
+/// `directional-l0.exr` and `directional-l1.exr` (`lightmap::directional`). The files are
+/// written in parallel; `written` counts them.
 fn write_lightmaps(
     dir: &OutputDir,
     method: &str,
@@ -1034,33 +1097,55 @@ fn write_lightmaps(
     };
     // One job per file (and page), so that a large first page and a small last one keep both
     // cores busy; each job holds only its own page's image.
-    let jobs: Vec<(Option<Component>, u32)> = Component::ALL
+    let directional = match map.directional.is_empty() {
+        true => &[][..],
+        false => &DirectionalPart::ALL[..],
+    };
+    let images: Vec<PageImage> = Component::ALL
         .into_iter()
-        .map(Some)
-        .chain([None])
-        .flat_map(|c| (0..map.pages).map(move |page| (c, page)))
+        .map(PageImage::Light)
+        .chain([PageImage::Noise])
+        .chain(directional.iter().copied().map(PageImage::Directional))
         .collect();
-    jobs.par_iter().try_for_each(|&(c, page)| {
-        let Some(c) = c else {
-            let n = (map.width * map.height) as usize;
-            let page_texels = page as usize * n..(page as usize + 1) * n;
-            let noise = RgbaImage {
-                width: map.width,
-                height: map.height,
-                pixels: page_texels
-                    .map(|i| {
-                        let v = map.noise[i];
-                        [v, v, v, if map.covered[i] { 1.0 } else { 0.0 }]
-                    })
-                    .collect(),
-            };
-            let path = folder.join(format!("noise{}.exr", suffix(page)));
-            output::write_exr(&path, &noise).map_err(|e| Error::output(&path, e))?;
-            written(1);
-            return Ok(());
+    let jobs: Vec<(PageImage, u32)> = images
+        .into_iter()
+        .flat_map(|image| (0..map.pages).map(move |page| (image, page)))
+        .collect();
+    jobs.par_iter().try_for_each(|&(image, page)| {
+        let c = match image {
+            PageImage::Light(c) => c,
+            PageImage::Directional(part) => {
+                let img = RgbaImage {
+                    width: map.width,
+                    height: map.height,
+                    pixels: map.page_directional(page, part, padding),
+                };
+                let path = folder.join(page_file(part.name(), page));
+                output::write_exr(&path, &img).map_err(|e| Error::output(&path, e))?;
+                written(1);
+                return Ok(());
+            }
+            PageImage::Noise => {
+                let n = (map.width * map.height) as usize;
+                let page_texels = page as usize * n..(page as usize + 1) * n;
+                let noise = RgbaImage {
+                    width: map.width,
+                    height: map.height,
+                    pixels: page_texels
+                        .map(|i| {
+                            let v = map.noise[i];
+                            [v, v, v, if map.covered[i] { 1.0 } else { 0.0 }]
+                        })
+                        .collect(),
+                };
+                let path = folder.join(page_file("noise", page));
+                output::write_exr(&path, &noise).map_err(|e| Error::output(&path, e))?;
+                written(1);
+                return Ok(());
+            }
         };
         let img = page_image(map, page, c, padding);
-        let path = folder.join(format!("{}{}.exr", c.name(), suffix(page)));
+        let path = folder.join(page_file(c.name(), page));
         output::write_exr(&path, &img).map_err(|e| Error::output(&path, e))?;
         written(1);
         if c == Component::Total {

@@ -15,7 +15,9 @@ use crate::lightmap::lookup::TriangleUv;
 use crate::lightmap::quality::MapQuality;
 use crate::lightmap::AtlasSettings;
 use crate::math::Digest;
-use crate::output::{self, LightmapEncoding, OutputError, Plot, ReportPage, Series, Table};
+use crate::output::{
+    self, DirectionalFiles, LightmapEncoding, OutputError, Plot, ReportPage, Series, Table,
+};
 use crate::photon::TraceStats;
 use crate::probe::ProbeSettings;
 use crate::radiosity::RadiosityStats;
@@ -139,6 +141,18 @@ pub struct PhotonReport {
     pub indirect: PhotonIndirect,
     /// Texels written black because their irradiance was not finite.
     pub non_finite_texels: usize,
+    /// The directional light maps (`--directional`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub directional: Option<DirectionalReport>,
+}
+
+/// The directional light maps of a bake (`--directional`, `lightmap::directional`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct DirectionalReport {
+    /// How an engine lights a surface of shading normal n from them.
+    pub formula: String,
+    /// Each atlas page's L0 and L1 EXRs, relative to the bake folder.
+    pub pages: Vec<DirectionalFiles>,
 }
 
 /// The radiosity bake: the solver's statistics and the light map's.

@@ -77,6 +77,13 @@ impl BakeOptions {
             MAX_ATLAS as u64,
         )?;
         positive("--patch-size", self.patch_size)?;
+        if self.directional && self.method == Method::Radiosity {
+            return Err(Error::setting(
+                "--directional",
+                "bakes the photon method's light directions (radiosity's solution has none): \
+                 use --method photon or both",
+            ));
+        }
         in_range("--max-probes", self.max_probes as u64, 1, MAX_PROBES)?;
         if self.hemicube < 2 || self.hemicube > MAX_HEMICUBE || self.hemicube % 2 == 1 {
             return Err(Error::setting(

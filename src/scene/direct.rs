@@ -26,7 +26,7 @@ use super::Scene;
 use crate::geometry::lambert::{clip_polygon, relative_form_factor};
 use crate::geometry::SurfacePosition;
 use crate::light::{AreaLight, Light, MIN_SPHERICAL_SOLID_ANGLE};
-use crate::math::{sampling, Rgb, Rng};
+use crate::math::{sampling, IncidentL1, Rgb, Rng};
 use glam::{DVec3, Vec2, Vec3};
 use std::f32::consts::PI;
 
@@ -67,6 +67,10 @@ pub struct DirectLight {
     pub irradiance: Rgb,
     /// Shadow rays traced for it.
     pub shadow_rays: u32,
+    /// The L0/L1 moments of the same light (`kiln bake --directional`), estimated from the
+    /// same rays: exact for punctual and directional lights, the ratio estimator's for area
+    /// lights.
+    pub l1: IncidentL1,
 }
 
 /// Rounds of shadow rays every point takes before it may stop.
@@ -101,6 +105,8 @@ struct RatioSums {
     uu: f64,
     uv: f64,
     vv: f64,
+    /// Σ of the visible terms' L0/L1 moments (V·L_Y/p with their directions).
+    l1: IncidentL1,
 }
 
 impl Scene {
@@ -167,7 +173,7 @@ impl Scene {
                 let visible = term.visible.is_some();
                 mixed |= first_visibility.is_some_and(|v| v != visible);
                 first_visibility.get_or_insert(visible);
-                sums.add(term.unshadowed, term.visible);
+                sums.add(&term);
             }
             // Two rounds before a point is called fully lit or fully shadowed, so that a
             // penumbra point is rarely mistaken for either (a point 20 % in shadow passes 16
@@ -179,9 +185,16 @@ impl Scene {
                 break;
             }
         }
+        // The moments through the same ratio: Σ V·L_Y/p × E_u / Σ L̄_Y·cos/p.
+        let l1_scale = if sums.u > 0.0 {
+            (unshadowed.luminance() as f64 / sums.u) as f32
+        } else {
+            0.0
+        };
         DirectLight {
             irradiance: sums.ratio() * unshadowed,
             shadow_rays: traced,
+            l1: sums.l1 * l1_scale,
         }
     }
 
@@ -252,6 +265,8 @@ impl Scene {
         Some(RatioTerm {
             unshadowed,
             visible,
+            wi,
+            cos,
         })
     }
 
@@ -269,7 +284,9 @@ impl Scene {
             return DirectLight::default();
         }
         let (ray, t_max) = at.spawn_segment(ng, s.position, Vec3::ZERO, Vec3::ZERO);
+        let mut l1 = IncidentL1::ZERO;
         let irradiance = if self.unoccluded(&ray, t_max) {
+            l1.add_radiance(s.wi, s.contribution.luminance());
             s.contribution * cos
         } else {
             Rgb::BLACK
@@ -277,6 +294,7 @@ impl Scene {
         DirectLight {
             irradiance,
             shadow_rays: 1,
+            l1,
         }
     }
 }
@@ -285,6 +303,7 @@ impl DirectLight {
     fn add(&mut self, other: DirectLight) {
         self.irradiance += other.irradiance;
         self.shadow_rays += other.shadow_rays;
+        self.l1 += other.l1;
     }
 }
 
@@ -321,11 +340,16 @@ struct RatioTerm {
     unshadowed: Rgb,
     /// L·cos/p with the radiance at the sample, when its shadow ray is clear.
     visible: Option<Rgb>,
+    /// The unit direction towards the sample, and its cosine (> 0) to the shading normal.
+    wi: Vec3,
+    cos: f32,
 }
 
 impl RatioSums {
-    fn add(&mut self, unshadowed: Rgb, visible: Option<Rgb>) {
-        let visible = visible.unwrap_or(Rgb::BLACK);
+    fn add(&mut self, term: &RatioTerm) {
+        let (unshadowed, visible) = (term.unshadowed, term.visible.unwrap_or(Rgb::BLACK));
+        self.l1
+            .add_radiance(term.wi, visible.luminance() / term.cos);
         self.unshadowed += unshadowed;
         self.visible += visible;
         let (u, v) = (unshadowed.luminance() as f64, visible.luminance() as f64);

@@ -11,6 +11,7 @@ mod bvh;
 mod caustic;
 mod cli_errors;
 mod cross_check;
+mod directional;
 mod fixtures;
 mod interrupt;
 mod lambert;

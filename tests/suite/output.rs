@@ -617,6 +617,7 @@ fn lightmapped_glb_regathers_attributes_and_validates() {
         &fixture.gltf_path,
         &primitives,
         std::slice::from_ref(&lightmap),
+        &[],
         LightmapEncoding::Srgb8,
         &out,
     )
@@ -862,6 +863,7 @@ fn lightmapped_glb_gives_each_page_its_own_texture() {
         &fixture.gltf_path,
         &primitives,
         &[page_0, page_1],
+        &[],
         LightmapEncoding::Srgb8,
         &out,
     )
@@ -932,6 +934,7 @@ fn lightmapped_glb_from_a_glb_source_round_trips() {
         &fixture.gltf_path,
         &primitives,
         std::slice::from_ref(&lightmap),
+        &[],
         LightmapEncoding::Srgb8,
         &first,
     )
@@ -951,6 +954,7 @@ fn lightmapped_glb_from_a_glb_source_round_trips() {
         &first,
         &again,
         std::slice::from_ref(&lightmap),
+        &[],
         LightmapEncoding::Srgb8,
         &second,
     )
@@ -1027,6 +1031,7 @@ fn lightmapped_glb_rejects_entries_that_do_not_fit() {
             &fixture.gltf_path,
             &primitives,
             std::slice::from_ref(&lightmap),
+            &[],
             LightmapEncoding::Srgb8,
             &out,
         )
@@ -1044,6 +1049,7 @@ fn lightmapped_glb_rejects_entries_that_do_not_fit() {
         &fixture.gltf_path,
         &twice,
         std::slice::from_ref(&lightmap),
+        &[],
         LightmapEncoding::Srgb8,
         &out,
     )
@@ -1055,6 +1061,7 @@ fn lightmapped_glb_rejects_entries_that_do_not_fit() {
         &dir.join("broken.gltf"),
         &[],
         std::slice::from_ref(&lightmap),
+        &[],
         LightmapEncoding::Srgb8,
         &out,
     )
@@ -1083,6 +1090,7 @@ fn lightmapped_glb_uses_u32_indices_past_65535_vertices() {
         &fixture.gltf_path,
         std::slice::from_ref(&quad),
         &[fixture_lightmap()],
+        &[],
         LightmapEncoding::Srgb8,
         &out,
     )
@@ -1341,6 +1349,7 @@ fn encoded_ramp(encoding: LightmapEncoding, name: &str) -> (gltf::image::Data, f
         &fixture.gltf_path,
         &fixture_primitives(),
         &[dark_ramp_page()],
+        &[],
         encoding,
         &out,
     )
@@ -1422,4 +1431,68 @@ fn rgbm_light_maps_keep_dark_texels_precise() {
     for d in decode(7, 0) {
         assert!((d - 1.0).abs() < 1e-6, "{d}");
     }
+}
+
+/// A `--directional` bake over several pages: its .glb passes the Khronos validator with no
+/// errors, and every page's texture names that page's directional EXRs in
+/// `extras.kiln.directional`, as report.json does, files that exist beside the .glb and
+/// cover the same texels as the page's total light map.
+#[test]
+fn directional_bake_references_its_maps_from_a_valid_glb() {
+    let dir = scratch("glb-directional");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box.gltf");
+    let mut opts = BakeOptions::new(scene);
+    opts.out = Some(dir.join("out"));
+    opts.quality = Quality::Preview;
+    opts.photons = Some(20_000);
+    opts.texels_per_unit = Some(100.0);
+    opts.max_atlas = 128;
+    opts.directional = true;
+    let baked = run_bake(&opts, &mut Progress::new(true)).unwrap();
+    let report = baked.report().unwrap();
+    let pages = report.atlas.pages as usize;
+    assert!(pages >= 2, "{pages} atlas pages");
+    let listed = &report
+        .photon
+        .as_ref()
+        .unwrap()
+        .directional
+        .as_ref()
+        .unwrap()
+        .pages;
+    assert_eq!(listed.len(), pages);
+
+    let glb = baked.out.join("scene.glb");
+    if let Some((ok, text)) = validate(&glb) {
+        assert!(ok, "glTF Validator found errors:\n{text}");
+        assert!(text.contains(" 0 errors"), "{text}");
+    }
+    let json = glb_json(&glb);
+    let mut seen = BTreeSet::new();
+    for texture in json["textures"].as_array().unwrap() {
+        let Some(kiln) = texture["extras"].get("kiln") else {
+            continue;
+        };
+        let page = kiln["page"].as_u64().unwrap() as usize;
+        let files = &listed[page];
+        assert_eq!(
+            kiln["directional"],
+            json!({ "l0": files.l0, "l1": files.l1 })
+        );
+        let total = if page == 0 {
+            "photon/total.exr".to_string()
+        } else {
+            format!("photon/total-{page}.exr")
+        };
+        let total = read_exr(&baked.out.join(total)).unwrap();
+        for file in [&files.l0, &files.l1] {
+            let img = read_exr(&baked.out.join(file)).unwrap();
+            assert_eq!((img.width, img.height), (total.width, total.height));
+            for (a, b) in img.pixels.iter().zip(&total.pixels) {
+                assert_eq!(a[3], b[3], "{file}: the total map's coverage");
+            }
+        }
+        seen.insert(page);
+    }
+    assert_eq!(seen.len(), pages, "a texture per page");
 }

@@ -3,8 +3,9 @@
 //! bake on one machine; tile files refuse to be read into another bake.
 
 use crate::bake_support::TempDir;
+use glam::Vec3;
 use kiln::lightmap::tiles::{HalfBakes, TileBake, TileFormatError};
-use kiln::math::Rgb;
+use kiln::math::{IncidentL1, Rgb};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -42,6 +43,8 @@ fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
             "total.exr",
             "noise.exr",
             "total.png",
+            "directional-l0.exr",
+            "directional-l1.exr",
         ] {
             let path = dir.join(method).join(name);
             if path.exists() {
@@ -198,10 +201,32 @@ fn tile_files_refuse_other_bakes_other_tiles_and_damage() {
                 indirect: [Rgb::splat(0.25), Rgb::splat(-0.0)],
             })
             .collect(),
+        directional: Vec::new(),
         cache_records: 2,
     };
     let bytes = tile.to_bytes(42);
     assert_eq!(TileBake::from_bytes(&bytes, 42, 5).unwrap(), tile);
+    // A directional tile keeps its moments, and cut back to a plain tile's length (with a
+    // plain tile's digest) it is damaged, not plain.
+    let moments = |k: f32| IncidentL1 {
+        scalar: k,
+        vector: Vec3::new(0.5, -k, 0.25),
+    };
+    let directional = TileBake {
+        directional: (0..3).map(|k| [moments(k as f32), moments(7.0)]).collect(),
+        ..tile.clone()
+    };
+    let directional_bytes = directional.to_bytes(42);
+    assert_eq!(
+        TileBake::from_bytes(&directional_bytes, 42, 5).unwrap(),
+        directional
+    );
+    let mut cut = directional_bytes[..bytes.len() - 8].to_vec();
+    cut.extend_from_slice(&bytes[bytes.len() - 8..]);
+    assert!(matches!(
+        TileBake::from_bytes(&cut, 42, 5),
+        Err(TileFormatError::Damaged)
+    ));
     assert!(matches!(
         TileBake::from_bytes(&bytes, 43, 5),
         Err(TileFormatError::OtherBake)
@@ -227,4 +252,91 @@ fn tile_files_refuse_other_bakes_other_tiles_and_damage() {
         TileBake::from_bytes(b"not a tile", 42, 5),
         Err(TileFormatError::Header)
     ));
+}
+
+/// `--directional` survives an interruption: a directional bake killed once its first tiles
+/// are in the checkpoint resumes to the bits (directional maps included) of an uninterrupted
+/// one, and its shards merge to them; `--resume --directional` over a plain bake's checkpoint
+/// is refused in one line (the flag is part of the bake's key).
+#[test]
+fn a_directional_bake_resumes_and_merges_to_the_same_bits() {
+    let tmp = TempDir::new("resume-directional");
+    let whole = tmp.join("whole");
+    let mut args = vec!["bake", "--directional"];
+    args.extend(SCENE_ARGS);
+    run_ok(&[&args[..], &["--out"]].concat(), &[&whole]);
+    assert!(
+        whole.join("photon/directional-l1-6.exr").is_file(),
+        "seven pages"
+    );
+
+    let out = tmp.join("bake");
+    let checkpoint = tmp.join(".bake.checkpoint");
+    let kill_after_two_tiles = |args: &[&str]| {
+        let mut child = kiln()
+            .args(["--quiet", "--threads", "1"])
+            .args(args)
+            .arg("--out")
+            .arg(&out)
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let started = Instant::now();
+        let tiles = || {
+            std::fs::read_dir(checkpoint.join("photon"))
+                .map(|d| d.count())
+                .unwrap_or(0)
+        };
+        while tiles() < 2 {
+            assert!(child.try_wait().unwrap().is_none(), "the bake ended first");
+            assert!(started.elapsed() < Duration::from_secs(120));
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        child.kill().unwrap();
+        child.wait().unwrap();
+        assert!(!out.exists(), "a killed bake leaves no output");
+    };
+
+    // A plain bake's checkpoint is not a directional one's.
+    let mut plain = vec!["bake"];
+    plain.extend(SCENE_ARGS);
+    kill_after_two_tiles(&plain);
+    let refused = kiln()
+        .arg("--quiet")
+        .args(&args)
+        .args(["--resume", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("--resume") && stderr.contains("other settings"),
+        "{stderr}"
+    );
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+
+    std::fs::remove_dir_all(&checkpoint).unwrap();
+    kill_after_two_tiles(&args);
+    run_ok(&[&args[..], &["--resume", "--out"]].concat(), &[&out]);
+    assert_same_outputs(&whole, &out);
+    let read = report(&out)["photon"]["bake"]["tiles_read"]
+        .as_u64()
+        .unwrap();
+    assert!(read >= 2, "{read} tiles read");
+    assert!(
+        report(&out)["photon"]["directional"]["pages"][6]["l1"]
+            .as_str()
+            .is_some_and(|f| f == "photon/directional-l1-6.exr"),
+        "the report names every page's maps"
+    );
+
+    let shards: Vec<PathBuf> = (0..2).map(|i| tmp.join(&format!("shard-{i}"))).collect();
+    for (i, dir) in shards.iter().enumerate() {
+        let share = format!("{i}/2");
+        run_ok(&[&args[..], &["--shard", &share, "--out"]].concat(), &[dir]);
+    }
+    let merged = tmp.join("merged");
+    run_ok(&["merge", "--out"], &[&merged, &shards[0], &shards[1]]);
+    assert_same_outputs(&whole, &merged);
 }

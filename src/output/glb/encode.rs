@@ -9,6 +9,7 @@ use serde_json::{json, Map};
 
 use super::material::page_label;
 use super::rewrite::{push, Rewrite};
+use super::DirectionalFiles;
 use crate::math::rng::mix64;
 use crate::output::png::{encode_png, quantise_u8, srgb_oetf};
 use crate::output::{OutputError, RgbaImage};
@@ -48,10 +49,12 @@ const CLAMP_TO_EDGE: u64 = 33071;
 impl Rewrite<'_> {
     /// Encodes each light-map page (`lightmaps[page]`) as an embedded PNG in `encoding`, with
     /// a texture of its own and one shared sampler; returns the intensity k in W/m² (see the
-    /// module doc). Writes nothing when there are no pages.
+    /// module doc), naming page p's directional light map `directional[p]` where given. Writes
+    /// nothing when there are no pages.
     pub(super) fn write_lightmaps(
         &mut self,
         lightmaps: &[RgbaImage],
+        directional: &[DirectionalFiles],
         encoding: LightmapEncoding,
         out: &Path,
     ) -> Result<f32, OutputError> {
@@ -82,6 +85,14 @@ impl Rewrite<'_> {
                 "images",
                 json!({ "name": name, "bufferView": view, "mimeType": "image/png" }),
             );
+            let mut kiln = json!({
+                "transfer": encoding.transfer(),
+                "irradianceScale": scale,
+                "page": page,
+            });
+            if let Some(files) = directional.get(page as usize) {
+                kiln["directional"] = json!({ "l0": files.l0, "l1": files.l1 });
+            }
             let texture = push(
                 &mut self.json,
                 "textures",
@@ -89,13 +100,7 @@ impl Rewrite<'_> {
                     "name": name,
                     "sampler": sampler,
                     "source": image,
-                    "extras": {
-                        "kiln": {
-                            "transfer": encoding.transfer(),
-                            "irradianceScale": scale,
-                            "page": page,
-                        },
-                    },
+                    "extras": { "kiln": kiln },
                 }),
             );
             self.lightmap_textures.push(texture);

@@ -65,7 +65,9 @@
 //! means the same irradiance on every page, and `LightmappedGlb::lightmap_intensity` is one
 //! number. `MOZ_lightmap.intensity` = k. The texture's `extras.kiln` repeats the encoding and
 //! names the page: `{"transfer": "sRGB" | "RGBM", "irradianceScale": k, "page": p}` (the
-//! viewer finds page p's EXR light maps by it). Page p's image and texture are named
+//! viewer finds page p's EXR light maps by it); a `--directional` bake adds
+//! `"directional": {"l0": "photon/directional-l0.exr", "l1": "photon/directional-l1.exr"}`
+//! (page p's files, relative to the .glb; see `lightmap::directional` for the formula). Page p's image and texture are named
 //! "kiln light map, page p" ("kiln light map" for page 0). Their one sampler is bilinear
 //! without mipmaps and clamps to the edge: the atlas packs charts 4 texels apart (2 texels of
 //! padding each), so from mip level 2 on (4 × 4 texels per mip texel) a texel would average
@@ -114,6 +116,16 @@ pub struct LightmappedPrimitive {
     pub page: u32,
 }
 
+/// Where one atlas page's directional light map lies (`kiln bake --directional`): URIs of its
+/// EXRs relative to the .glb, written into the page texture's `extras.kiln.directional`.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct DirectionalFiles {
+    /// L0, linear RGB in W/m².
+    pub l0: String,
+    /// The L1 vector, world-space x, y, z in R, G, B.
+    pub l1: String,
+}
+
 /// What [`write_lightmapped_glb`] wrote.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LightmappedGlb {
@@ -133,13 +145,24 @@ pub struct LightmappedGlb {
 /// when an entry of `primitives` does not fit the source (wrong node, mesh or primitive,
 /// `xref` / `uv1` length mismatch, out-of-range indices, the same primitive listed twice, a
 /// page with no light map).
+///
+/// `directional` is empty, or names each page's directional light map (`directional[p]` is
+/// page p's).
+///
+/// # Panics
+/// If `directional` is neither empty nor one entry per page.
 pub fn write_lightmapped_glb(
     source: &Path,
     primitives: &[LightmappedPrimitive],
     lightmaps: &[RgbaImage],
+    directional: &[DirectionalFiles],
     encoding: LightmapEncoding,
     out: &Path,
 ) -> Result<LightmappedGlb, OutputError> {
+    assert!(
+        directional.is_empty() || directional.len() == lightmaps.len(),
+        "directional light maps for every page or none"
+    );
     for lightmap in lightmaps {
         lightmap.check_size()?;
     }
@@ -148,7 +171,7 @@ pub fn write_lightmapped_glb(
     let mut rewrite = Rewrite::new(&source, &plan);
     rewrite.copy_source_data()?;
     rewrite.write_meshes()?;
-    let lightmap_intensity = rewrite.write_lightmaps(lightmaps, encoding, out)?;
+    let lightmap_intensity = rewrite.write_lightmaps(lightmaps, directional, encoding, out)?;
     rewrite.write_materials();
     rewrite.remap_references();
     let glb = rewrite.into_glb()?;

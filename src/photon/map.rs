@@ -2,7 +2,7 @@
 //! estimates of irradiance.
 
 use super::storage::{Photon, CAUSTIC, DIRECT};
-use crate::math::Rgb;
+use crate::math::{IncidentL1, Rgb};
 use glam::Vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
@@ -128,6 +128,17 @@ pub struct DensityEstimate<const N: usize> {
     pub other_surfaces: u32,
 }
 
+/// Where a k-NN estimate gathered its photons.
+#[derive(Clone, Copy, Debug)]
+struct Footprint {
+    /// ∫ w dA over the disc (m²): what the kernel-weighted flux sum is divided by.
+    area: f32,
+    /// The disc's radius in metres.
+    radius: f32,
+    /// Photons in the disc skipped as lying on another surface.
+    other_surfaces: u32,
+}
+
 /// A photon found by a radius search: its squared distance (m²) and index.
 #[derive(Clone, Copy, Debug)]
 struct Neighbour {
@@ -248,17 +259,61 @@ impl PhotonMap {
         settings: &EstimateSettings,
     ) -> DensityEstimate<N> {
         let mut sums = [Rgb::BLACK; N];
-        let none = DensityEstimate {
-            irradiance: sums,
-            radius: 0.0,
-            other_surfaces: 0,
+        let Some(footprint) = self.visit_estimate(p, n, settings, |photon, flux| {
+            for (sum, paths) in sums.iter_mut().zip(paths) {
+                if paths.accepts(photon.flags()) {
+                    *sum += flux;
+                }
+            }
+        }) else {
+            return DensityEstimate {
+                irradiance: sums,
+                radius: 0.0,
+                other_surfaces: 0,
+            };
         };
-        let Some(tree) = &self.tree else {
-            return none;
+        DensityEstimate {
+            irradiance: sums.map(|sum| sum / footprint.area),
+            radius: footprint.radius,
+            other_surfaces: footprint.other_surfaces,
+        }
+    }
+
+    /// [`PhotonMap::irradiance`] with the L0/L1 moments of the same photons
+    /// (`kiln bake --directional`): each photon's share of the irradiance over its cosine to
+    /// `n`, along its incident direction.
+    pub fn irradiance_l1(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        paths: PhotonPaths,
+        settings: &EstimateSettings,
+    ) -> (Rgb, IncidentL1) {
+        let (mut sum, mut l1) = (Rgb::BLACK, IncidentL1::ZERO);
+        let Some(footprint) = self.visit_estimate(p, n, settings, |photon, flux| {
+            if paths.accepts(photon.flags()) {
+                sum += flux;
+                let wi = photon.incident();
+                l1.add_irradiance(wi, flux.luminance(), wi.dot(n));
+            }
+        }) else {
+            return (Rgb::BLACK, IncidentL1::ZERO);
         };
-        let Some(k) = NonZeroUsize::new(settings.k) else {
-            return none;
-        };
+        (sum / footprint.area, l1 * (1.0 / footprint.area))
+    }
+
+    /// The photons of a k-NN estimate at `p` on the side of `n`: `visit` is given each photon
+    /// that counts and its kernel-weighted flux (W); returns the estimate's footprint, `None`
+    /// when the estimate is empty.
+    fn visit_estimate(
+        &self,
+        p: Vec3,
+        n: Vec3,
+        settings: &EstimateSettings,
+        mut visit: impl FnMut(&Photon, Rgb),
+    ) -> Option<Footprint> {
+        let tree = self.tree.as_ref()?;
+        let k = NonZeroUsize::new(settings.k)?.get();
         let max_r2 = settings.max_radius * settings.max_radius;
         // The k nearest within the max radius, by radius searches that collect every photon
         // in a disc (unsorted; far cheaper per photon than a k-NN search, which keeps its
@@ -266,7 +321,6 @@ impl PhotonMap {
         // density (a quarter of the max radius, see `EstimateSettings::adaptive`), doubled
         // until k photons lie inside or the max radius is reached, then the k nearest of
         // those selected.
-        let k = k.get();
         let mut r2 = max_r2 / 16.0;
         let mut found: Vec<Neighbour> = Vec::with_capacity(4 * k);
         loop {
@@ -293,7 +347,7 @@ impl PhotonMap {
             max_r2
         };
         if r2.is_nan() || r2 <= 0.0 {
-            return none;
+            return None;
         }
         let mut other_surfaces = 0;
         for f in &found {
@@ -305,17 +359,15 @@ impl PhotonMap {
             if photon.incident().dot(n) <= 0.0 {
                 continue;
             }
-            let flux = photon.flux() * settings.kernel.weight(f.distance, r2);
-            for (sum, paths) in sums.iter_mut().zip(paths) {
-                if paths.accepts(photon.flags()) {
-                    *sum += flux;
-                }
-            }
+            visit(
+                photon,
+                photon.flux() * settings.kernel.weight(f.distance, r2),
+            );
         }
-        DensityEstimate {
-            irradiance: sums.map(|sum| sum / (settings.kernel.normalisation() * PI * r2)),
+        Some(Footprint {
+            area: settings.kernel.normalisation() * PI * r2,
             radius: r2.sqrt(),
             other_surfaces,
-        }
+        })
     }
 }

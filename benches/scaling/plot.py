@@ -33,8 +33,8 @@ SIZES = {
 # What else each sweep's table shows: the record's fields beside the size.
 CONTEXT = {
     "triangles": ["covered_texels", "cache_records"],
-    "photons": ["stored_photons"],
-    "texels": ["atlas_texels", "pages"],
+    "photons": ["stored_photons", "peak_memory_mib"],
+    "texels": ["atlas_texels", "pages", "peak_memory_mib"],
     "patches": ["shots"],
     "pixels": [],
 }
@@ -97,10 +97,10 @@ def plot_sweep(sweep, records):
 
     print(f"\n### {sweep}\n")
     context = CONTEXT[sweep]
-    print(f"| {field} | " + " | ".join(context + stages) + " | wall | load |")
+    print(f"| {field} | " + " | ".join(context + stages) + " | wall | load avg |")
     print("|---" * (len(context) + len(stages) + 3) + "|")
     for r in records:
-        cells = [f"{r[c]:,}" if c in r else "" for c in context]
+        cells = [f"{r[c]:,.0f}" if c in r else "" for c in context]
         cells += [f"{r['stages'].get(s, 0):.2f}" for s in stages]
         load = f"{r['load_before']:.1f}-{r['load_after']:.1f}"
         print(f"| {r[field]:,} | " + " | ".join(cells) + f" | {r['wall_s']:.1f} | {load} |")
@@ -127,7 +127,7 @@ def plot_threads(records):
         if threads == 1 and best[(case, stage, 1)] >= MIN_THREAD_STAGE_SECONDS:
             one, two = best[(case, stage, 1)], best[(case, stage, 2)]
             rows.append((case, stage, one, two, one / two))
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    fig, ax = plt.subplots(figsize=(7.6, 4.2))
     labels = [f"{case}: {stage}" for case, stage, *_ in rows]
     ax.barh(labels, [row[4] for row in rows], color="tab:blue")
     ax.axvline(TARGET_SPEEDUP, color="tab:red", ls="--", label=f"target {TARGET_SPEEDUP}x")
@@ -136,7 +136,7 @@ def plot_threads(records):
     ax.invert_yaxis()
     ax.set_xlabel("speed-up, --threads 1 -> 2 (best of rounds)")
     ax.set_title(f"kiln: 2 threads against 1, {load_range(records)}")
-    ax.legend(fontsize=7, loc="lower right")
+    ax.legend(fontsize=7, bbox_to_anchor=(1.02, 1), loc="upper left")
     fig.tight_layout()
     fig.savefig(HERE / "threads.svg", metadata={"Date": None})
     plt.close(fig)

@@ -3,28 +3,31 @@ alternate between the binaries (so a change in the machine's load falls on all o
 best and the median of the rounds are printed, and every light-map EXR is compared byte for
 byte with the first binary's.
 
-    python3 benches/scaling/profiles.py ROUNDS NAME=BINARY ...
+    python3 benches/scaling/profiles.py [--slots N] ROUNDS NAME=BINARY ...
     python3 benches/scaling/profiles.py 5 release=target/release/kiln dist=target/dist/kiln
 
-Each bake runs through `/work/bin/slot` when it exists. The results go to
-benches/scaling/results/profiles.jsonl, one JSON object per bake.
+Each bake runs through `/work/bin/slot` when it exists, holding N of its slots (default 1; 2
+keeps other heavy jobs off the two cores while it runs). The results go to
+benches/scaling/results/profiles-N-slot.jsonl, one JSON object per bake.
 """
 
 import filecmp
 import json
-import os
 import statistics
+import subprocess
 import sys
-import time
 from pathlib import Path
 
 SLOT = Path("/work/bin/slot")
 WORK = Path("/tmp/kiln-profiles")
 RESULTS = Path(__file__).parent / "results"
-# The bakes: the default Cornell box, and a medium scene (sun-room, default quality).
+CITY_SUBSET = Path(__file__).parent / "city_subset.py"
+# The medium scene: 100 of the city's buildings (366,168 triangles), written by city_subset.py.
+CITY_100 = WORK / "city-100.glb"
+# The bakes: the default Cornell box, and the medium scene at preview quality.
 CASES = {
     "cornell-box": [],
-    "sun-room": ["scenes/sun-room.gltf"],
+    "city-100": [str(CITY_100), "--quality", "preview"],
 }
 
 
@@ -32,20 +35,20 @@ def load_average():
     return float(Path("/proc/loadavg").read_text().split()[0])
 
 
-def bake(binary, scene_args, out):
+def bake(binary, scene_args, out, slots):
+    """One bake: its wall and user CPU seconds timed inside the slot (the wait for one is not
+    counted), the load average around it and its report's stage seconds."""
     argv = [binary, "-q", "bake", *scene_args, "--out", str(out), "--force"]
-    prefix = [str(SLOT)] if SLOT.exists() else []
+    prefix = [str(SLOT)] * slots if SLOT.exists() else []
+    times = WORK / "time.txt"
+    timer = ["/usr/bin/time", "-f", "%e %U", "-o", str(times)]
     before = load_average()
-    start = time.monotonic()
-    pid = os.spawnv(os.P_NOWAIT, (prefix + argv)[0], prefix + argv)
-    _, status, usage = os.wait4(pid, 0)
-    wall = time.monotonic() - start
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise SystemExit(f"failed: {' '.join(argv)}")
+    subprocess.run(prefix + timer + argv, check=True)
+    wall, user = (float(t) for t in times.read_text().split()[-2:])
     report = json.loads((out / "report.json").read_text())
     return dict(
-        wall_s=round(wall, 3),
-        user_s=round(usage.ru_utime, 3),
+        wall_s=wall,
+        user_s=user,
         load_before=before,
         load_after=load_average(),
         stages={s["stage"]: s["seconds"] for s in report["stages"]},
@@ -57,11 +60,17 @@ def exrs(folder):
 
 
 def main():
-    if len(sys.argv) < 3:
+    args = sys.argv[1:]
+    slots = 1
+    if args[:1] == ["--slots"]:
+        slots, args = int(args[1]), args[2:]
+    if len(args) < 2:
         raise SystemExit(__doc__)
-    rounds = int(sys.argv[1])
-    binaries = dict(arg.split("=", 1) for arg in sys.argv[2:])
+    rounds = int(args[0])
+    binaries = dict(arg.split("=", 1) for arg in args[1:])
     RESULTS.mkdir(exist_ok=True)
+    WORK.mkdir(parents=True, exist_ok=True)
+    subprocess.run([sys.executable, str(CITY_SUBSET), "100", str(CITY_100)], check=True)
     records = []
     for case, scene_args in CASES.items():
         for round_ in range(rounds):
@@ -69,8 +78,8 @@ def main():
             names = list(binaries) if round_ % 2 == 0 else list(reversed(binaries))
             for name in names:
                 out = WORK / case / name
-                record = bake(binaries[name], scene_args, out)
-                record.update(case=case, binary=name, round=round_)
+                record = bake(binaries[name], scene_args, out, slots)
+                record.update(case=case, binary=name, round=round_, slots=slots)
                 records.append(record)
                 print(
                     f"{case} {name}: {record['wall_s']:.2f} s wall, "
@@ -85,7 +94,7 @@ def main():
                 filecmp.cmp(reference / f, folder / f, shallow=False) for f in exrs(reference)
             )
             print(f"{case} {name}: {len(exrs(folder))} EXRs, same bytes as {first}: {same}")
-    with open(RESULTS / "profiles.jsonl", "w") as f:
+    with open(RESULTS / f"profiles-{slots}-slot.jsonl", "w") as f:
         for record in records:
             f.write(json.dumps(record) + "\n")
     print("\n| scene | binary | best wall | median wall | best light map | load |")

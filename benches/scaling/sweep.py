@@ -172,13 +172,17 @@ def sweep_pixels():
 def sweep_threads():
     """A mid-sized case of each sweep at 1 and 2 threads, alternating, holding both slots."""
     preview = ["--quality", "preview"]
-    cases = [
-        ("city", lambda t: bake("threads", city(100), preview, t, slots=2)),
-        ("photons", lambda t: bake("threads", None, preview + ["--photons", "3e6"], t, slots=2)),
-        ("texels", lambda t: bake("threads", None, preview + ["--texels-per-unit", "700"], t, slots=2)),
-        ("patches", lambda t: bake("threads", None, ["--method", "radiosity"], t, slots=2)),
-        ("pixels", lambda t: render("threads", 1024, t, slots=2)),
+    bakes = [
+        ("city", city(100), preview),
+        ("photons", None, preview + ["--photons", "3e6"]),
+        ("texels", None, preview + ["--texels-per-unit", "700"]),
+        ("patches", None, ["--method", "radiosity"]),
     ]
+    cases = [
+        (case, lambda t, scene=scene, args=args: bake("threads", scene, args, t, slots=2))
+        for case, scene, args in bakes
+    ]
+    cases.append(("pixels", lambda t: render("threads", 1024, t, slots=2)))
     records = []
     for round_ in range(2):
         for case, run in cases:

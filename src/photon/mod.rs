@@ -19,7 +19,8 @@
 //! 4. **Estimates**: [`PhotonMap::irradiance`] is the k-NN kernel estimate of the irradiance
 //!    E (W/m²) at a surface point, over chosen paths ([`PhotonPaths`]).
 //! 5. **Precomputed irradiance** ([`PhotonMaps::precompute_irradiance`]) at every 4th global
-//!    photon, then **final gathering** ([`PhotonMaps::gather_indirect`]) of the indirect
+//!    photon, near concave edges over only the part of the estimate's disc that lies on the
+//!    photon's own surface (found by rays in its tangent plane), then **final gathering** ([`PhotonMaps::gather_indirect`]) of the indirect
 //!    irradiance at a texel; or the fast preview [`PhotonMaps::indirect_estimate`].
 //!
 //! Defaults for the Cornell box (the bake target is ≤ 10 s on two cores for a 512² atlas):

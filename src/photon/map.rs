@@ -6,6 +6,7 @@ use crate::math::{IncidentL1, Rgb};
 use glam::Vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use rayon::prelude::*;
+use std::cell::Cell;
 use std::f32::consts::PI;
 use std::num::NonZeroUsize;
 
@@ -310,6 +311,27 @@ impl PhotonMap {
         p: Vec3,
         n: Vec3,
         settings: &EstimateSettings,
+        visit: impl FnMut(&Photon, Rgb),
+    ) -> Option<Footprint> {
+        // The candidates go to a buffer kept per thread, so that a query allocates nothing
+        // once the thread's buffer has grown to its largest search (taken out while in use,
+        // so a nested query would get a fresh one rather than a borrow error).
+        thread_local! {
+            static FOUND: Cell<Vec<Neighbour>> = const { Cell::new(Vec::new()) };
+        }
+        let mut found = FOUND.take();
+        let footprint = self.visit_estimate_in(&mut found, p, n, settings, visit);
+        FOUND.set(found);
+        footprint
+    }
+
+    /// [`PhotonMap::visit_estimate`] with the candidates collected in `found`.
+    fn visit_estimate_in(
+        &self,
+        found: &mut Vec<Neighbour>,
+        p: Vec3,
+        n: Vec3,
+        settings: &EstimateSettings,
         mut visit: impl FnMut(&Photon, Rgb),
     ) -> Option<Footprint> {
         let tree = self.tree.as_ref()?;
@@ -322,7 +344,6 @@ impl PhotonMap {
         // until k photons lie inside or the max radius is reached, then the k nearest of
         // those selected.
         let mut r2 = max_r2 / 16.0;
-        let mut found: Vec<Neighbour> = Vec::with_capacity(4 * k);
         loop {
             found.clear();
             tree.query(&p.to_array())
@@ -350,7 +371,7 @@ impl PhotonMap {
             return None;
         }
         let mut other_surfaces = 0;
-        for f in &found {
+        for f in found.iter() {
             let photon = &self.photons[f.item as usize];
             if photon.normal().dot(n) < settings.min_normal_cos {
                 other_surfaces += 1;

@@ -9,12 +9,11 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use geometry_support::{
-    bounce_rays, camera_rays, cornell_box, cornell_camera, interior, terrain, INTERIOR_CAMERA,
-    TERRAIN_CAMERA,
+    bounce_rays, camera_rays, cornell_box, cornell_camera, interior, terrain, trace, Query,
+    INTERIOR_CAMERA, TERRAIN_CAMERA,
 };
 use glam::Vec3;
-use kiln::geometry::{Bvh, Ray, Triangle};
-use rayon::prelude::*;
+use kiln::geometry::{Bvh, Triangle};
 
 /// Rays traced per measured iteration.
 const RAYS: usize = 1 << 17;
@@ -44,31 +43,6 @@ fn scenes() -> Vec<Scene> {
             camera: TERRAIN_CAMERA,
         },
     ]
-}
-
-/// Which query to time.
-#[derive(Clone, Copy)]
-enum Query {
-    Closest,
-    Occluded,
-}
-
-/// Traces all `rays` on `pool`; returns the number of hits so the work cannot be
-/// optimised away.
-fn trace(pool: &rayon::ThreadPool, bvh: &Bvh, rays: &[Ray], query: Query) -> usize {
-    pool.install(|| {
-        rays.par_chunks(4096)
-            .map(|chunk| {
-                chunk
-                    .iter()
-                    .filter(|r| match query {
-                        Query::Closest => bvh.closest_hit(r, f32::INFINITY).is_some(),
-                        Query::Occluded => bvh.occluded(r, f32::INFINITY),
-                    })
-                    .count()
-            })
-            .sum()
-    })
 }
 
 fn pool(threads: usize) -> rayon::ThreadPool {

@@ -33,7 +33,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
-use geometry_support::{bounce_rays, camera_rays};
+use geometry_support::{bounce_rays, camera_rays, trace, Query};
 use glam::Vec3;
 use kiln::geometry::{Bvh, Ray, Triangle};
 use rayon::prelude::*;
@@ -42,8 +42,6 @@ use rayon::prelude::*;
 const RAY_SETS: [&str; 2] = ["camera", "bounce"];
 /// Seed of the bounce rays (the ray bench's).
 const BOUNCE_SEED: u64 = 7;
-/// Rays per parallel work item, as in `benches/rays.rs`.
-const CHUNK: usize = 4096;
 
 #[derive(Parser)]
 #[command(about = "kiln's side of the Embree ray comparison")]
@@ -70,22 +68,6 @@ enum Command {
         #[arg(long, default_value_t = 3)]
         repeats: usize,
     },
-}
-
-/// Which query a pass times.
-#[derive(Clone, Copy)]
-enum Query {
-    Closest,
-    Occluded,
-}
-
-impl Query {
-    fn name(self) -> &'static str {
-        match self {
-            Query::Closest => "closest",
-            Query::Occluded => "occluded",
-        }
-    }
 }
 
 fn main() -> Result<()> {
@@ -211,23 +193,6 @@ fn best_of<T>(repeats: usize, mut f: impl FnMut() -> T) -> (f64, T) {
         last = Some(out);
     }
     (best, last.expect("at least one pass"))
-}
-
-/// Traces every ray on `pool`, one BVH query per ray; the number of hits.
-fn trace(pool: &rayon::ThreadPool, bvh: &Bvh, rays: &[Ray], query: Query) -> usize {
-    pool.install(|| {
-        rays.par_chunks(CHUNK)
-            .map(|chunk| {
-                chunk
-                    .iter()
-                    .filter(|r| match query {
-                        Query::Closest => bvh.closest_hit(r, f32::INFINITY).is_some(),
-                        Query::Occluded => bvh.occluded(r, f32::INFINITY),
-                    })
-                    .count()
-            })
-            .sum()
-    })
 }
 
 fn vec3_floats(v: &[Vec3]) -> impl Iterator<Item = f32> + '_ {

@@ -2,6 +2,7 @@
 //! exactly, and the maps an engine reads from them, against their closed forms.
 
 use crate::bake_support::{options, write_scene, TempDir};
+use crate::common::sphere_directions;
 use glam::Vec3;
 use kiln::geometry::SurfacePosition;
 use kiln::math::rng::Domain;
@@ -10,20 +11,6 @@ use kiln::output::read_exr;
 use kiln::pipeline::{run_bake, Progress, Quality};
 use kiln::scene::DirectSampling;
 use kiln_fixtures::{LightDesc, MaterialDesc, Parallelogram, SceneBuilder};
-use std::f64::consts::PI;
-
-/// `n` unit directions spread evenly over the sphere (a Fibonacci lattice).
-fn directions(n: usize) -> Vec<Vec3> {
-    let golden = PI * (3.0 - 5f64.sqrt());
-    (0..n)
-        .map(|i| {
-            let z = 1.0 - (2.0 * i as f64 + 1.0) / n as f64;
-            let r = (1.0 - z * z).sqrt();
-            let phi = golden * i as f64;
-            Vec3::new((r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32)
-        })
-        .collect()
-}
 
 /// A black 1 m square facing up at y = 0 under one directional light of irradiance `e0`
 /// (W/m² on a surface facing it) travelling along `travel`: nothing but the light reaches
@@ -75,7 +62,7 @@ fn a_distant_lights_moments_are_its_l1_projection() {
 
     let bound = 0.25;
     let mut worst = 0.0f64;
-    for n in directions(400) {
+    for n in sphere_directions(400) {
         let c = n.dot(l) as f64;
         let closed_form = 0.25 + 0.5 * c;
         let got = d.l1.irradiance(n) as f64 / y as f64;
@@ -124,7 +111,7 @@ fn one_distant_light_over_a_plane_gives_the_l1_closed_form() {
     let c0 = l.dot(Vec3::Y) as f64;
     assert!((c0 - 0.8).abs() < 1e-6);
     let bound = c0.max(1.0 - c0) / (1.0 + 2.0 * c0);
-    let normals = directions(400);
+    let normals = sphere_directions(400);
     let mut texels = 0;
     let mut worst = 0.0f64;
     for ((l0, l1), total) in l0.pixels.iter().zip(&l1.pixels).zip(&total.pixels) {

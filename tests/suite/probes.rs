@@ -3,6 +3,7 @@
 //! cap), and bit-identical files across thread counts.
 
 use crate::bake_support::{options, write_scene, TempDir};
+use crate::common::sphere_directions;
 use glam::Vec3;
 use kiln::math::Rgb;
 use kiln::pipeline::{run_bake, BakeOptions, Method, Progress, Quality};
@@ -30,19 +31,6 @@ fn read_probes(dir: &Path) -> Vec<(Vec3, ShRadiance)> {
                 sh.coefficients[i] = Rgb::new(f(&c[0]), f(&c[1]), f(&c[2]));
             }
             (Vec3::new(f(&pos[0]), f(&pos[1]), f(&pos[2])), sh)
-        })
-        .collect()
-}
-
-/// `n` directions spread evenly over the sphere (a Fibonacci lattice).
-fn directions(n: usize) -> Vec<Vec3> {
-    let golden = PI * (3.0 - 5f64.sqrt());
-    (0..n)
-        .map(|i| {
-            let z = 1.0 - (2.0 * i as f64 + 1.0) / n as f64;
-            let r = (1.0 - z * z).sqrt();
-            let phi = golden * i as f64;
-            Vec3::new((r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32)
         })
         .collect()
 }
@@ -88,7 +76,7 @@ fn sh_basis_is_orthonormal_and_a_constant_gives_pi_l() {
     // Constant radiance L projects onto Y00 alone: c0 = L·∫Y00 dω = L·√(4π).
     let mut constant = ShRadiance::default();
     constant.coefficients[0] = Rgb::new(1.0, 0.5, 0.25) * (4.0 * PI as f32).sqrt();
-    for n in directions(50) {
+    for n in sphere_directions(50) {
         let e = constant.irradiance(n);
         for (got, l) in [(e.r, 1.0), (e.g, 0.5), (e.b, 0.25)] {
             assert!((got as f64 / (PI * l) - 1.0).abs() < 1e-4, "E({n}) = {e:?}");
@@ -237,7 +225,7 @@ fn one_distant_light_gives_the_l2_clamped_cosine() {
                 );
             }
         }
-        for n in directions(100) {
+        for n in sphere_directions(100) {
             let e = sh.irradiance(n);
             let cos = n.dot(l) as f64;
             for (got, e0) in [(e.r, e0.r), (e.g, e0.g), (e.b, e0.b)] {

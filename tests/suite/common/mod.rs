@@ -12,3 +12,16 @@ pub fn test_seed(default: u64) -> u64 {
         Err(_) => default,
     }
 }
+
+/// `n` unit directions spread evenly over the sphere (a Fibonacci lattice).
+pub fn sphere_directions(n: usize) -> Vec<glam::Vec3> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    (0..n)
+        .map(|i| {
+            let z = 1.0 - (2.0 * i as f64 + 1.0) / n as f64;
+            let r = (1.0 - z * z).sqrt();
+            let phi = golden * i as f64;
+            glam::Vec3::new((r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32)
+        })
+        .collect()
+}

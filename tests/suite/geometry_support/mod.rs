@@ -1,11 +1,47 @@
-//! Shared by the geometry tests and the ray benchmark: scene generators (Cornell box, a
-//! furnished interior, a large terrain) and camera and bounce rays, drawn with the fixtures'
-//! SplitMix64.
+//! Shared by the geometry tests, the ray benchmark and the Embree comparison
+//! (`examples/peer_rays.rs`): scene generators (Cornell box, a furnished interior, a large
+//! terrain), camera and bounce rays, drawn with the fixtures' SplitMix64, and the timed
+//! tracing loop.
 #![allow(dead_code)] // each test or bench target uses its own part of this module
 
 use glam::Vec3;
-use kiln::geometry::{Ray, Triangle};
+use kiln::geometry::{Bvh, Ray, Triangle};
 use kiln_fixtures::SplitMix64;
+use rayon::prelude::*;
+
+/// Which BVH query a timed pass makes.
+#[derive(Clone, Copy, Debug)]
+pub enum Query {
+    Closest,
+    Occluded,
+}
+
+impl Query {
+    pub fn name(self) -> &'static str {
+        match self {
+            Query::Closest => "closest",
+            Query::Occluded => "occluded",
+        }
+    }
+}
+
+/// Traces all `rays` on `pool`, one BVH query per ray (0 < t < ∞), in chunks of 4096 rays;
+/// returns the number of hits, so the work cannot be optimised away.
+pub fn trace(pool: &rayon::ThreadPool, bvh: &Bvh, rays: &[Ray], query: Query) -> usize {
+    pool.install(|| {
+        rays.par_chunks(4096)
+            .map(|chunk| {
+                chunk
+                    .iter()
+                    .filter(|r| match query {
+                        Query::Closest => bvh.closest_hit(r, f32::INFINITY).is_some(),
+                        Query::Occluded => bvh.occluded(r, f32::INFINITY),
+                    })
+                    .count()
+            })
+            .sum()
+    })
+}
 
 /// Two triangles of the quad a, b, c, d (corners in order); front is counter-clockwise.
 pub fn quad(out: &mut Vec<Triangle>, a: Vec3, b: Vec3, c: Vec3, d: Vec3) {

@@ -139,6 +139,37 @@ fn shards_merge_into_the_bits_of_one_bake() {
     }
 }
 
+/// Runs `kiln ARGS --out OUT` on one thread (where a default bake's light map takes seconds)
+/// and kills it once its checkpoint holds two photon tiles, long before it ends; returns the
+/// tiles the checkpoint held when it was killed.
+fn bake_killed_after_two_tiles(args: &[&str], out: &Path) -> usize {
+    let name = out.file_name().unwrap().to_str().unwrap();
+    let checkpoint = out.with_file_name(format!(".{name}.checkpoint"));
+    let mut child = kiln()
+        .args(["--quiet", "--threads", "1"])
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let tiles = || {
+        std::fs::read_dir(checkpoint.join("photon"))
+            .map(|d| d.count())
+            .unwrap_or(0)
+    };
+    let started = Instant::now();
+    while tiles() < 2 {
+        assert!(child.try_wait().unwrap().is_none(), "the bake ended first");
+        assert!(started.elapsed() < Duration::from_secs(120));
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!out.exists(), "a killed bake leaves no output");
+    tiles()
+}
+
 #[test]
 fn a_killed_bake_resumes_to_the_bits_of_an_uninterrupted_one() {
     let tmp = TempDir::new("resume");
@@ -147,33 +178,9 @@ fn a_killed_bake_resumes_to_the_bits_of_an_uninterrupted_one() {
     args.extend(SCENE_ARGS);
     run_ok(&[&args[..], &["--out"]].concat(), &[&whole]);
 
-    // On one thread a default bake's light map takes seconds: kill it once its first tiles
-    // are in the checkpoint, long before it ends.
     let out = tmp.join("bake");
     let checkpoint = tmp.join(".bake.checkpoint");
-    let mut child = kiln()
-        .args(["--quiet", "--threads", "1"])
-        .args(&args)
-        .arg("--out")
-        .arg(&out)
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let tiles = |method: &str| {
-        std::fs::read_dir(checkpoint.join(method))
-            .map(|d| d.count())
-            .unwrap_or(0)
-    };
-    let started = Instant::now();
-    while tiles("photon") < 2 {
-        assert!(child.try_wait().unwrap().is_none(), "the bake ended first");
-        assert!(started.elapsed() < Duration::from_secs(120));
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    child.kill().unwrap();
-    child.wait().unwrap();
-    assert!(!out.exists(), "a killed bake leaves no output");
-    let finished = tiles("photon");
+    let finished = bake_killed_after_two_tiles(&args, &out);
 
     // A plain bake would start over; --resume reads the finished tiles.
     run_ok(&[&args[..], &["--resume", "--out"]].concat(), &[&out]);
@@ -272,35 +279,11 @@ fn a_directional_bake_resumes_and_merges_to_the_same_bits() {
 
     let out = tmp.join("bake");
     let checkpoint = tmp.join(".bake.checkpoint");
-    let kill_after_two_tiles = |args: &[&str]| {
-        let mut child = kiln()
-            .args(["--quiet", "--threads", "1"])
-            .args(args)
-            .arg("--out")
-            .arg(&out)
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        let started = Instant::now();
-        let tiles = || {
-            std::fs::read_dir(checkpoint.join("photon"))
-                .map(|d| d.count())
-                .unwrap_or(0)
-        };
-        while tiles() < 2 {
-            assert!(child.try_wait().unwrap().is_none(), "the bake ended first");
-            assert!(started.elapsed() < Duration::from_secs(120));
-            std::thread::sleep(Duration::from_millis(10));
-        }
-        child.kill().unwrap();
-        child.wait().unwrap();
-        assert!(!out.exists(), "a killed bake leaves no output");
-    };
 
     // A plain bake's checkpoint is not a directional one's.
     let mut plain = vec!["bake"];
     plain.extend(SCENE_ARGS);
-    kill_after_two_tiles(&plain);
+    bake_killed_after_two_tiles(&plain, &out);
     let refused = kiln()
         .arg("--quiet")
         .args(&args)
@@ -317,7 +300,7 @@ fn a_directional_bake_resumes_and_merges_to_the_same_bits() {
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
 
     std::fs::remove_dir_all(&checkpoint).unwrap();
-    kill_after_two_tiles(&args);
+    bake_killed_after_two_tiles(&args, &out);
     run_ok(&[&args[..], &["--resume", "--out"]].concat(), &[&out]);
     assert_same_outputs(&whole, &out);
     let read = report(&out)["photon"]["bake"]["tiles_read"]

@@ -59,19 +59,13 @@ impl IrradianceEstimator for PhotonEstimator<'_> {
 
     fn sharp_indirect(&self, s: &TexelSample, _rng: &mut Rng) -> Incident {
         match self.indirect {
-            PhotonIndirect::Gather if !self.maps.caustic.is_empty() => {
-                if self.directional {
-                    let (irradiance, l1) = self
-                        .maps
-                        .caustic_irradiance_l1(s.position, s.geometric_normal);
-                    Incident { irradiance, l1 }
-                } else {
-                    self.incident(
-                        self.maps.caustic_irradiance(s.position, s.geometric_normal),
-                        IncidentL1::ZERO,
-                    )
-                }
-            }
+            PhotonIndirect::Gather if !self.maps.caustic.is_empty() => self.density_estimate(
+                || self.maps.caustic_irradiance(s.position, s.geometric_normal),
+                || {
+                    self.maps
+                        .caustic_irradiance_l1(s.position, s.geometric_normal)
+                },
+            ),
             _ => Incident::default(),
         }
     }
@@ -93,17 +87,13 @@ impl IrradianceEstimator for PhotonEstimator<'_> {
                 }
             }
             PhotonIndirect::Photons => {
-                let light = if self.directional {
-                    let (irradiance, l1) = self
-                        .maps
-                        .indirect_estimate_l1(s.position, s.geometric_normal);
-                    Incident { irradiance, l1 }
-                } else {
-                    self.incident(
-                        self.maps.indirect_estimate(s.position, s.geometric_normal),
-                        IncidentL1::ZERO,
-                    )
-                };
+                let light = self.density_estimate(
+                    || self.maps.indirect_estimate(s.position, s.geometric_normal),
+                    || {
+                        self.maps
+                            .indirect_estimate_l1(s.position, s.geometric_normal)
+                    },
+                );
                 SmoothIndirect {
                     light,
                     validity: f32::INFINITY,
@@ -131,6 +121,24 @@ impl PhotonEstimator<'_> {
             } else {
                 IncidentL1::ZERO
             },
+        }
+    }
+
+    /// A photon density estimate: `plain` (irradiance, W/m²), or `with_l1` (the same with its
+    /// moments, a slower sum) when the bake is directional.
+    fn density_estimate(
+        &self,
+        plain: impl FnOnce() -> Rgb,
+        with_l1: impl FnOnce() -> (Rgb, IncidentL1),
+    ) -> Incident {
+        if self.directional {
+            let (irradiance, l1) = with_l1();
+            Incident { irradiance, l1 }
+        } else {
+            Incident {
+                irradiance: plain(),
+                l1: IncidentL1::ZERO,
+            }
         }
     }
 }
